@@ -1,0 +1,2 @@
+//! The `genu` command line.
+fn main() {}

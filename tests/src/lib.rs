@@ -1,0 +1,1 @@
+//! genu-tests: scenario tests that cross crates live in `tests/tests/*.rs`.
