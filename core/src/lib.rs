@@ -16,3 +16,6 @@
 //! - Maths through `libm` so that host runs reproduce the device's numerics.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![deny(unsafe_code)]
+
+pub mod contact;
+pub mod qp;

@@ -17,7 +17,10 @@ pub const REQUIRE_ENV: &str = "GENU_REQUIRE_DATA";
 pub fn data_dir() -> PathBuf {
     match std::env::var_os(DATA_ENV) {
         Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"),
+        _ => {
+            let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data");
+            dir.canonicalize().unwrap_or(dir)
+        }
     }
 }
 

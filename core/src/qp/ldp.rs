@@ -1,0 +1,186 @@
+//! The least-distance form of the QP, on which the dual active-set method works.
+//!
+//! With `H = RᵀR` (R upper triangular) and `u = R x + R⁻ᵀ f`, the cost becomes `½‖u‖²` up to a
+//! constant and every constraint row `a·x ≤ b` becomes `U_c·u ≤ b − a·x0`, where
+//! `U_c = a R⁻¹` and `x0 = −H⁻¹ f` is the unconstrained minimiser; back: `x = R⁻¹ u + x0`.
+//! A simple bound on `x_i` has `U_c = e_iᵀ R⁻¹`, row i of the stored R⁻¹, so bound rows are never
+//! stored as dense rows, and (R⁻¹ being upper triangular) their products start at column i.
+
+// Triangular loops index several arrays at once and read like the maths; every bound is at
+// most N (lengths are clamped), so each index is provably in range and the optimiser drops the
+// checks (no panic path in the thumbv7em build).
+#![allow(clippy::needless_range_loop)]
+
+use super::{Problem, Real, Status};
+
+/// A constraint: simple bound on `x_i` or general row `i`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Cref {
+    /// Simple bound on variable i.
+    Bound(u16),
+    /// General row i.
+    Row(u16),
+}
+
+/// R⁻¹, U = A R⁻¹, x0 and A x0 for the current problem.
+#[derive(Debug, Clone)]
+pub(crate) struct Ldp<T, const N: usize, const M: usize> {
+    /// Inverse Cholesky factor (upper triangular; the strictly lower part stays zero).
+    Rinv: [[T; N]; N],
+    /// General rows in the transformed space.
+    U: [[T; N]; M],
+    /// Unconstrained minimiser `−H⁻¹ f`.
+    pub(crate) x0: [T; N],
+    /// `A x0`.
+    Ax0: [T; M],
+}
+
+impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
+    /// Zeroed storage.
+    pub(crate) fn new() -> Self {
+        Self {
+            Rinv: [[T::ZERO; N]; N],
+            U: [[T::ZERO; N]; M],
+            x0: [T::ZERO; N],
+            Ax0: [T::ZERO; M],
+        }
+    }
+
+    /// Factorises H and transforms the rows: about N³/3 + M·N²/2 multiply-adds, N square roots
+    /// and N divisions. Errors: `NotPositiveDefinite` if a Cholesky pivot is at most
+    /// `pivot_tol · H_jj`, `NumericalError` if anything overflows.
+    pub(crate) fn setup(&mut self, p: &Problem<T, N, M>, pivot_tol: T) -> Result<(), Status> {
+        let H = &p.H;
+        // Cholesky H = RᵀR, row j of R from the upper triangle of H.
+        let mut R = [[T::ZERO; N]; N];
+        let mut rdiag_inv = [T::ZERO; N];
+        for j in 0..N {
+            let mut s = H[j][j];
+            for k in 0..j {
+                s -= R[k][j] * R[k][j];
+            }
+            if !(s > T::ZERO && s > pivot_tol * H[j][j]) {
+                return Err(Status::NotPositiveDefinite);
+            }
+            let rjj = s.sqrt();
+            let inv = T::ONE / rjj;
+            R[j][j] = rjj;
+            rdiag_inv[j] = inv;
+            for i in j + 1..N {
+                let mut t = H[j][i];
+                for k in 0..j {
+                    t -= R[k][j] * R[k][i];
+                }
+                R[j][i] = t * inv;
+            }
+        }
+        // R⁻¹ column by column: X_jj = 1/R_jj, X_ij = −(Σ_{i<k≤j} R_ik X_kj) / R_ii.
+        self.Rinv = [[T::ZERO; N]; N];
+        for j in 0..N {
+            self.Rinv[j][j] = rdiag_inv[j];
+            for i in (0..j).rev() {
+                let mut s = T::ZERO;
+                for k in i + 1..j + 1 {
+                    s += R[i][k] * self.Rinv[k][j];
+                }
+                self.Rinv[i][j] = -(s * rdiag_inv[i]);
+            }
+        }
+        // x0 = −R⁻¹ (R⁻ᵀ f).
+        let mut v = [T::ZERO; N];
+        for c in 0..N {
+            let mut s = T::ZERO;
+            for k in 0..c + 1 {
+                s += self.Rinv[k][c] * p.f[k];
+            }
+            v[c] = s;
+        }
+        for i in 0..N {
+            let mut s = T::ZERO;
+            for c in i..N {
+                s += self.Rinv[i][c] * v[c];
+            }
+            self.x0[i] = -s;
+        }
+        // U_j = a_j R⁻¹ and a_j·x0.
+        for ((urow, arow), ax0) in self.U.iter_mut().zip(&p.A).zip(self.Ax0.iter_mut()) {
+            for c in 0..N {
+                let mut s = T::ZERO;
+                for k in 0..c + 1 {
+                    s += arow[k] * self.Rinv[k][c];
+                }
+                urow[c] = s;
+            }
+            *ax0 = dot(arow, &self.x0, 0);
+        }
+        let finite = |s: &[T]| s.iter().all(|v| v.is_finite());
+        if self.Rinv.iter().all(|r| finite(r))
+            && self.U.iter().all(|r| finite(r))
+            && finite(&self.x0)
+            && finite(&self.Ax0)
+        {
+            Ok(())
+        } else {
+            Err(Status::NumericalError)
+        }
+    }
+
+    /// The transformed row of `c` and its first possibly non-zero column.
+    /// (Out-of-range indices, which the solver never builds, read as a zero row: start N.)
+    fn row(&self, c: Cref) -> (&[T; N], usize) {
+        match c {
+            Cref::Bound(i) => {
+                let i = usize::from(i);
+                match self.Rinv.get(i) {
+                    Some(r) => (r, i),
+                    None => (&self.x0, N),
+                }
+            }
+            Cref::Row(i) => match self.U.get(usize::from(i)) {
+                Some(r) => (r, 0),
+                None => (&self.x0, N),
+            },
+        }
+    }
+
+    /// Gram entry `U_a · U_b`.
+    pub(crate) fn gram(&self, a: Cref, b: Cref) -> T {
+        let (ra, sa) = self.row(a);
+        let (rb, sb) = self.row(b);
+        dot(ra, rb, sa.max(sb))
+    }
+
+    /// `u -= y · U_c`.
+    pub(crate) fn sub_scaled(&self, u: &mut [T; N], y: T, c: Cref) {
+        let (r, start) = self.row(c);
+        for (ui, &ri) in u.iter_mut().zip(r).skip(start) {
+            *ui -= y * ri;
+        }
+    }
+
+    /// `x = R⁻¹ u + x0`.
+    pub(crate) fn primal(&self, u: &[T; N]) -> [T; N] {
+        let mut x = self.x0;
+        for (i, (xi, row)) in x.iter_mut().zip(&self.Rinv).enumerate() {
+            *xi += dot(row, u, i);
+        }
+        x
+    }
+
+    /// `a·x0` of constraint `c` (the offset of its transformed right-hand side).
+    pub(crate) fn offset(&self, c: Cref) -> T {
+        match c {
+            Cref::Bound(i) => self.x0.get(usize::from(i)).copied(),
+            Cref::Row(i) => self.Ax0.get(usize::from(i)).copied(),
+        }
+        .unwrap_or(T::ZERO)
+    }
+}
+
+/// `Σ_{k ≥ start} a_k b_k`.
+pub(crate) fn dot<T: Real>(a: &[T], b: &[T], start: usize) -> T {
+    a.iter()
+        .zip(b)
+        .skip(start)
+        .fold(T::ZERO, |s, (&x, &y)| s + x * y)
+}

@@ -1,0 +1,106 @@
+//! The scalar the solver runs on: `f32` on the device, `f64` for host comparisons.
+//!
+//! A small trait of our own instead of `num-traits` or `std`: the solver needs only field arithmetic,
+//! `sqrt`, `abs`, a finiteness test and a few constants. `sqrt` and `abs` go through `libm`, so the
+//! host and the device compute the same bits (both are correctly rounded).
+
+use core::fmt::{Debug, Display};
+use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// A floating-point scalar usable by the QP solver (implemented for `f32` and `f64`).
+pub trait Real:
+    Copy
+    + Debug
+    + Display
+    + PartialOrd
+    + Default
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+    + 'static
+{
+    /// Additive identity.
+    const ZERO: Self;
+    /// Multiplicative identity.
+    const ONE: Self;
+    /// Magnitude from which a bound counts as absent: `upper >= UNBOUNDED` or
+    /// `lower <= -UNBOUNDED` (1e30, like DAQP's `DAQP_INF`). Infinities are rejected as input.
+    const UNBOUNDED: Self;
+    /// Default absolute tolerance on constraint violation (see `Settings::primal_tol`).
+    const DEFAULT_PRIMAL_TOL: Self;
+    /// Default absolute tolerance on multiplier sign (see `Settings::dual_tol`).
+    const DEFAULT_DUAL_TOL: Self;
+    /// Default relative pivot threshold (see `Settings::pivot_tol`).
+    const DEFAULT_PIVOT_TOL: Self;
+
+    /// Square root (`libm`).
+    fn sqrt(self) -> Self;
+    /// Absolute value (`libm`).
+    fn abs(self) -> Self;
+    /// Neither NaN nor infinite.
+    fn is_finite(self) -> bool;
+    /// Widening (or identity) conversion, for reporting and host comparisons.
+    fn to_f64(self) -> f64;
+    /// Rounding (or identity) conversion from `f64`.
+    fn from_f64(value: f64) -> Self;
+}
+
+impl Real for f32 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    const UNBOUNDED: Self = 1e30;
+    // About 100 ulp at unit scale: rounding in x = R⁻¹u + x0 stays well below it for
+    // unit-scaled problems, and 1e-5 of a body weight is ~8 mN.
+    const DEFAULT_PRIMAL_TOL: Self = 1e-5;
+    const DEFAULT_DUAL_TOL: Self = 1e-5;
+    // A pivot below 1e-5 of its diagonal (an angle below ~3 mrad to the span of the working
+    // set) is not resolvable in f32 once the Gram entries carry ~1e-7 relative error.
+    const DEFAULT_PIVOT_TOL: Self = 1e-5;
+
+    fn sqrt(self) -> Self {
+        libm::sqrtf(self)
+    }
+    fn abs(self) -> Self {
+        libm::fabsf(self)
+    }
+    fn is_finite(self) -> bool {
+        f32::is_finite(self)
+    }
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    #[allow(clippy::cast_possible_truncation)]
+    fn from_f64(value: f64) -> Self {
+        value as f32
+    }
+}
+
+impl Real for f64 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    const UNBOUNDED: Self = 1e30;
+    const DEFAULT_PRIMAL_TOL: Self = 1e-10;
+    const DEFAULT_DUAL_TOL: Self = 1e-10;
+    const DEFAULT_PIVOT_TOL: Self = 1e-10;
+
+    fn sqrt(self) -> Self {
+        libm::sqrt(self)
+    }
+    fn abs(self) -> Self {
+        libm::fabs(self)
+    }
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn from_f64(value: f64) -> Self {
+        value
+    }
+}

@@ -1,0 +1,9 @@
+//! C3D reader (c3dio behind the adapter, plus genu's own header/parameter checks): any bytes give a value or an error, never a panic.
+#![no_main]
+use std::path::Path;
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = genu_host::c3d::parse_c3d(Path::new("fuzz.c3d"), data);
+});

@@ -1,0 +1,9 @@
+//! OpenSim TRC marker reader: any bytes give a value or an error, never a panic.
+#![no_main]
+use std::path::Path;
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = genu_host::trc::parse_trc(data, Path::new("fuzz.trc"));
+});
