@@ -16,13 +16,21 @@
 //! SI units inside genu (metres, newtons, seconds, radians) with the unit in every name. Files keep
 //! their own units at the boundary, and each reader states the conversion it applies.
 
+pub mod anatomy;
 pub mod c3d;
+pub mod compare;
+pub mod contact;
 pub mod data;
+pub mod distance;
 pub mod implant;
 pub mod inspect;
 pub mod mesh;
 pub mod osim;
+pub mod plot;
+pub mod pose;
+pub mod spp;
 pub mod stl;
 pub mod sto;
+pub mod trajectory;
 pub mod trc;
 pub mod trial;
