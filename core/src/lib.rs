@@ -10,6 +10,7 @@
 //! configuration format (`config`). Until then this crate only pins the build: it must compile for
 //! `thumbv7em-none-eabihf` with no `std` feature, which CI checks on its own because workspace
 //! feature unification would hide a `std` leak.
+//! - [`wire`]: the host ⇄ device protocol (frames, stream accumulator, configuration upload).
 //!
 //! # Conventions
 //! - SI units, with the unit in every name (`flexion_rad`, `force_n`, `cop_m`).
@@ -19,3 +20,4 @@
 
 pub mod contact;
 pub mod qp;
+pub mod wire;

@@ -318,6 +318,12 @@ fn span(time_s: &[f64]) -> (Option<f64>, Option<f64>) {
     (time_s.first().copied(), time_s.last().copied())
 }
 
+/// Metres to millimetres for display, with values that round to zero shown as 0 rather than -0.
+fn millimetres(value_m: f64) -> f64 {
+    let mm = value_m * 1e3;
+    if mm.abs() < 0.05 { 0.0 } else { mm }
+}
+
 fn corner_box(corners_m: &[[f64; 3]; 4]) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
@@ -368,9 +374,8 @@ impl fmt::Display for Summary {
             line(f, "force plates", n.to_string())?;
         }
         for plate in &self.plates {
-            // `+ 0.0` prints -0 as 0.
-            let [x0, y0, z0] = plate.min_corner_m.map(|v| v * 1e3 + 0.0);
-            let [x1, y1, _] = plate.max_corner_m.map(|v| v * 1e3 + 0.0);
+            let [x0, y0, z0] = plate.min_corner_m.map(millimetres);
+            let [x1, y1, _] = plate.max_corner_m.map(millimetres);
             line(
                 f,
                 &format!("  plate {} (type {})", plate.plate, plate.plate_type),

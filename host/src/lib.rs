@@ -11,6 +11,20 @@
 //!   - [`stl`] into [`mesh::TriMesh`]: triangle surfaces, binary or ASCII, welded;
 //!   - [`osim`]: OpenSim models (bodies, joints, muscles with their path points).
 //! - [`inspect`]: the one-screen summary behind `genu inspect`.
+//! - [`distance`]: closest points and signed distances to a triangle mesh, through a BVH
+//!   ([`distance::Bvh`]) tested against brute force.
+//! - [`filter`]: zero-lag Butterworth low-pass (SciPy `filtfilt` edges) and finite differences.
+//! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
+//! - Contact points from registered surfaces (issue "contact points"):
+//!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
+//!     `.osim`, CSV of 4×4 matrices) and the knee's ZXY angles, flexion positive;
+//!   - [`anatomy`]: sphere fits and the femur and tibia anatomical frames;
+//!   - [`contact`]: the weighted centre of bone-to-bone proximity per compartment (`contact.toml`);
+//!   - [`trajectory`]: least-squares cubics of flexion and the versioned `trajectory.toml` the
+//!     device reads;
+//!   - [`spp`]: the Feikes 2003 sphere-on-plane mechanism as a generic trajectory;
+//!   - [`compare`]: two conditions of one knee (e.g. without and with an orthosis);
+//!   - [`plot`]: PNG/SVG plots with a vendored font (contact paths, force curves).
 //!
 //! # Conventions
 //! SI units inside genu (metres, newtons, seconds, radians) with the unit in every name. Files keep
@@ -22,9 +36,11 @@ pub mod compare;
 pub mod contact;
 pub mod data;
 pub mod distance;
+pub mod filter;
 pub mod implant;
 pub mod inspect;
 pub mod mesh;
+pub mod msk;
 pub mod osim;
 pub mod plot;
 pub mod pose;

@@ -1,12 +1,14 @@
 //! The `genu` command line: one subcommand per job. Library errors get their context here.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
-use genu_host::inspect;
+use genu_host::contact::{self, ContactConfig, ContactModel, table};
+use genu_host::mesh::LengthUnit;
+use genu_host::{compare, inspect, plot, pose, stl, trajectory};
 
 /// genu: knee contact mechanics, from images to an orthosis controller.
 #[derive(Debug, Parser)]
@@ -28,6 +30,57 @@ enum Command {
         /// Body mass in kilograms, to give implant forces in body weights.
         #[arg(long, value_name = "KG", allow_negative_numbers = true)]
         mass_kg: Option<f64>,
+    },
+    /// Medial and lateral contact points of posed femur and tibia surfaces, frame by frame
+    /// (weighted centre of proximity), into a CSV.
+    Contact {
+        /// Femur (or femoral component) surface, STL in metres, in its own frame.
+        #[arg(long, value_name = "STL")]
+        femur: PathBuf,
+        /// Tibia (or tibial insert) surface, STL in metres, in its own frame.
+        #[arg(long, value_name = "STL")]
+        tibia: PathBuf,
+        /// Poses: Grand Challenge fluoroscopy .sto, OpenSim coordinates .sto/.mot (with
+        /// --joint-model) or a genu pose CSV.
+        #[arg(long, value_name = "FILE")]
+        poses: PathBuf,
+        /// The .osim model whose knee joint turns OpenSim coordinates into poses.
+        #[arg(long, value_name = "OSIM")]
+        joint_model: Option<PathBuf>,
+        /// The contact CSV to write (one row per frame, mm).
+        #[arg(long, value_name = "CSV")]
+        out: PathBuf,
+        /// contact.toml with the method's choices (default: the documented defaults).
+        #[arg(long, value_name = "TOML")]
+        config: Option<PathBuf>,
+        /// Print one JSON object per compartment (stable keys) instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Also draw the contact paths on the plateau outline (.png or .svg).
+        #[arg(long, value_name = "PNG|SVG")]
+        plot: Option<PathBuf>,
+    },
+    /// Fit cubics of flexion to a contact CSV and write the trajectory file.
+    Fit {
+        /// Contact CSV written by `genu contact`.
+        csv: PathBuf,
+        /// The trajectory.toml to write.
+        #[arg(long, value_name = "TOML")]
+        out: PathBuf,
+        /// Print the fit's residuals and range as JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Compare two conditions of the same knee (two contact CSVs, B against A), posture by
+    /// posture: contact-point shifts and change of minimum distance.
+    Compare {
+        /// Condition A (e.g. without the orthosis).
+        a: PathBuf,
+        /// Condition B (e.g. with the orthosis).
+        b: PathBuf,
+        /// Also write the table as CSV.
+        #[arg(long, value_name = "CSV")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -65,5 +118,153 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Contact {
+            femur,
+            tibia,
+            poses,
+            joint_model,
+            out,
+            config,
+            json,
+            plot,
+        } => run_contact(&ContactArgs {
+            femur,
+            tibia,
+            poses,
+            joint_model,
+            out,
+            config,
+            json,
+            plot,
+        }),
+        Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
+        Command::Compare { a, b, out } => {
+            let comparison = compare::compare_files(&a, &b).context("cannot compare")?;
+            print!("{comparison}");
+            if let Some(out) = out {
+                let file = std::fs::File::create(&out)
+                    .with_context(|| format!("cannot create {}", out.display()))?;
+                let mut w = std::io::BufWriter::new(file);
+                comparison
+                    .write_csv(&mut w)
+                    .and_then(|()| std::io::Write::flush(&mut w))
+                    .with_context(|| format!("cannot write {}", out.display()))?;
+            }
+            Ok(())
+        }
     }
+}
+
+/// The arguments of `genu contact`.
+struct ContactArgs {
+    femur: PathBuf,
+    tibia: PathBuf,
+    poses: PathBuf,
+    joint_model: Option<PathBuf>,
+    out: PathBuf,
+    config: Option<PathBuf>,
+    json: bool,
+    plot: Option<PathBuf>,
+}
+
+fn run_contact(args: &ContactArgs) -> anyhow::Result<()> {
+    let config = match &args.config {
+        Some(path) => ContactConfig::read(path)?,
+        None => ContactConfig::default(),
+    };
+    let read_mesh = |path: &Path| {
+        stl::read_mesh(path, LengthUnit::Metre)
+            .with_context(|| format!("cannot read {}", path.display()))
+    };
+    let femur = read_mesh(&args.femur)?;
+    let tibia = read_mesh(&args.tibia)?;
+    let poses = pose::read_poses(&args.poses, args.joint_model.as_deref())
+        .with_context(|| format!("cannot read poses from {}", args.poses.display()))?;
+    // Everything in genu's frames (X anterior, Y proximal, Z lateral) from here on.
+    let (femur, tibia, poses) = contact::in_genu_frames(&femur, &tibia, &poses);
+    let model = ContactModel::new(&femur, &tibia, &config).with_context(|| {
+        format!(
+            "femur {}, tibia {}",
+            args.femur.display(),
+            args.tibia.display()
+        )
+    })?;
+
+    let total = poses.frames.len();
+    let bar = indicatif::ProgressBar::new(total as u64).with_style(
+        indicatif::ProgressStyle::with_template("contact {bar:40} {pos}/{len} frames {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut frames = Vec::with_capacity(total);
+    let mut failed = 0usize;
+    for (i, p) in poses.frames.iter().enumerate() {
+        match model.frame(p) {
+            Ok(f) => frames.push(f),
+            Err(err) => {
+                failed += 1;
+                bar.suspend(|| {
+                    eprintln!(
+                        "genu: pose {} of {total} (label {:?}) skipped: {err}",
+                        i + 1,
+                        p.label
+                    );
+                });
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    table::write_csv_file(&args.out, &frames)?;
+    if let Some(path) = &args.plot {
+        let outline = plot::plateau_outline(&tibia, &nalgebra::Isometry3::identity());
+        let title = format!("{} on {}", file_name(&args.poses), file_name(&args.tibia));
+        plot::contact_paths(&frames, &outline, &title, path)
+            .with_context(|| format!("cannot draw {}", path.display()))?;
+    }
+    if let Some(summary) = table::summarise(&frames) {
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+        } else {
+            println!("{} frames -> {}", frames.len(), args.out.display());
+            for (name, s) in [("medial", summary.medial), ("lateral", summary.lateral)] {
+                println!(
+                    "{name:<8} min distance {:.2}..{:.2} mm, z {:.1}..{:.1} mm, AP excursion {:.1} mm",
+                    s.min_distance_mm_min,
+                    s.min_distance_mm_max,
+                    s.z_mm_min,
+                    s.z_mm_max,
+                    s.ap_excursion_mm
+                );
+            }
+        }
+    }
+    anyhow::ensure!(
+        failed == 0,
+        "{failed} of {total} frames failed and were left out of {}",
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+fn run_fit(csv: &Path, out: &Path, json: bool) -> anyhow::Result<()> {
+    let frames = table::read_csv(csv)?;
+    let fit = trajectory::fit(&frames).with_context(|| format!("cannot fit {}", csv.display()))?;
+    let file = trajectory::TrajectoryFile::from_fit(&fit, &csv.display().to_string());
+    trajectory::write_toml(out, &file)?;
+    let report = fit.report();
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{report}");
+        println!("-> {}", out.display());
+    }
+    Ok(())
 }

@@ -1,0 +1,143 @@
+//! The musculoskeletal model in natural coordinates (Dumas & Chèze 2007): the per-segment
+//! foundation that joints, multibody kinematics optimisation and inverse dynamics build on.
+//!
+//! # Tour
+//! - [`segment`]: a segment's natural coordinates [`Q`], its [`SegmentParameters`] (length and
+//!   the three angles), the matrix `B` between the segment coordinate system (SCS) and the
+//!   natural basis, the SCS as a frame, and the 6 rigid-body constraints `Φ_r` with their
+//!   Jacobian `K_r`.
+//! - [`interpolation`]: the interpolation matrices `N(n)` (points) and `N_dir(n)` (directions),
+//!   and the natural coordinates `n` of a point from its global position or from its SCS
+//!   coordinates.
+//! - [`inertia`]: mass, centre of mass and inertia tensor ([`InertialParameters`]) into the
+//!   generalised mass matrix `G` and the generalised weight vector `P`.
+//!
+//! Methods work on one segment; the free functions of the same name work on a whole model.
+//!
+//! # Conventions
+//! - **Natural coordinates** of segment `i`: `Q_i = (u, r_P, r_D, w) ∈ R¹²`, in the global (lab)
+//!   frame. `u` and `w` are unit vectors (dimensionless), `r_P` and `r_D` the proximal and distal
+//!   endpoints in metres, and `v = r_P − r_D` points from the distal to the proximal endpoint.
+//! - **Model**: a model is a slice of segments; its coordinates are the concatenation
+//!   `Q = (Q_1, …, Q_s) ∈ R^{12 s}` (segment `i` at rows `12 i .. 12 i + 12`), its rigid-body
+//!   constraints stack 6 rows per segment in the same order, and its matrices are block diagonal.
+//! - **SCS**: origin `r_P`, `X = u`, `Z = (u × v)/|u × v|`, `Y = Z × X` (right-handed). With `u`
+//!   anterior and `v` proximal this is X anterior, Y proximal, Z to the right (lateral for a
+//!   right limb), as in the ISB recommendations.
+//! - **Natural coordinates of a point** `n = (n1, n2, n3)`: `r = r_P + n1 u + n2 v + n3 w`, so
+//!   `n1` and `n3` are in metres and `n2` is a fraction of `v` (dimensionless).
+//! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
+
+pub mod inertia;
+pub mod interpolation;
+pub mod segment;
+
+#[cfg(test)]
+mod test_support;
+
+pub use inertia::InertialParameters;
+pub use segment::{Q, SegmentParameters};
+
+use nalgebra::{Matrix4, SMatrix};
+
+/// Errors of the natural-coordinates model: inconsistent parameters or degenerate coordinates.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MskError {
+    /// A segment length is not a positive finite number.
+    #[error("segment length {length_m} m is not a positive finite number")]
+    BadLength {
+        /// The offending length.
+        length_m: f64,
+    },
+    /// A segment angle is outside the open interval (0, π).
+    #[error("segment angle {name} = {value_rad} rad is not in (0, π)")]
+    BadAngle {
+        /// `alpha`, `beta` or `gamma`.
+        name: &'static str,
+        /// The offending value.
+        value_rad: f64,
+    },
+    /// No three non-coplanar vectors `u`, `v`, `w` have these angles between them.
+    #[error(
+        "segment angles alpha = {alpha_rad}, beta = {beta_rad}, gamma = {gamma_rad} rad make u, v, w coplanar"
+    )]
+    CoplanarAngles {
+        /// ∠(v, w).
+        alpha_rad: f64,
+        /// ∠(u, w).
+        beta_rad: f64,
+        /// ∠(u, v).
+        gamma_rad: f64,
+    },
+    /// The natural coordinates cannot define a segment (non-finite, zero or parallel vectors).
+    #[error("degenerate natural coordinates: {reason}")]
+    DegenerateQ {
+        /// What is wrong, e.g. "u and v are parallel".
+        reason: &'static str,
+    },
+    /// An error in one frame of a time series.
+    #[error("frame {frame}: {source}")]
+    AtFrame {
+        /// 0-based frame index.
+        frame: usize,
+        /// What was wrong in that frame.
+        source: Box<MskError>,
+    },
+    /// A mean over frames found no frame with finite values.
+    #[error("no frame with finite values to average over ({frames} frames given)")]
+    NoFiniteFrame {
+        /// Number of frames given.
+        frames: usize,
+    },
+    /// Two inputs that must describe the same frames or segments differ in length.
+    #[error("length mismatch: {what} has {found} entries, expected {expected}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Its length.
+        found: usize,
+        /// The length implied by the other inputs.
+        expected: usize,
+    },
+    /// A segment index beyond the model.
+    #[error("segment {index} does not exist: the model has {segments} segments")]
+    NoSuchSegment {
+        /// The requested 0-based index.
+        index: usize,
+        /// Number of segments in the model.
+        segments: usize,
+    },
+    /// Inertial parameters that no rigid body can have.
+    #[error("inertial parameters: {reason}")]
+    BadInertia {
+        /// What is wrong, e.g. "inertia tensor violates the triangle inequality".
+        reason: &'static str,
+    },
+}
+
+/// `m ⊗ E₃`: each entry of the 4×4 matrix `m` times the 3×3 identity.
+///
+/// Every matrix of a segment acts on `(u, r_P, r_D, w)` the same way on x, y and z, so the
+/// 12×12 matrices are Kronecker products of a 4×4 matrix on the four vectors with `E₃`.
+pub(crate) fn kron_e3(m: &Matrix4<f64>) -> SMatrix<f64, 12, 12> {
+    let mut out = SMatrix::<f64, 12, 12>::zeros();
+    for i in 0..4 {
+        for j in 0..4 {
+            for k in 0..3 {
+                out[(3 * i + k, 3 * j + k)] = m[(i, j)];
+            }
+        }
+    }
+    out
+}
+
+/// `aᵀ ⊗ E₃` for a row `a` of 4 weights on `(u, r_P, r_D, w)`: the 3×12 interpolation form.
+pub(crate) fn row_kron_e3(a: [f64; 4]) -> SMatrix<f64, 3, 12> {
+    let mut out = SMatrix::<f64, 3, 12>::zeros();
+    for (j, aj) in a.iter().enumerate() {
+        for k in 0..3 {
+            out[(k, 3 * j + k)] = *aj;
+        }
+    }
+    out
+}

@@ -1,0 +1,113 @@
+//! Test helpers: a seeded random generator of segments and rigid motions, a relative matrix
+//! comparison, and central-difference Jacobians.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{
+    Dim, Isometry3, Matrix, SMatrix, SVector, Storage, Translation3, UnitQuaternion, Vector3,
+};
+
+use super::SegmentParameters;
+
+/// SplitMix64: deterministic, so a failing case can be re-run.
+pub(crate) struct Rng(u64);
+
+impl Rng {
+    pub(crate) fn new(seed: u64) -> Self {
+        Self(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    }
+
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [lo, hi).
+    pub(crate) fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        let unit = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * unit
+    }
+
+    /// Each component uniform in [−scale, scale).
+    pub(crate) fn vector(&mut self, scale: f64) -> Vector3<f64> {
+        Vector3::from_fn(|_, _| self.uniform(-scale, scale))
+    }
+
+    pub(crate) fn vector12(&mut self, scale: f64) -> SVector<f64, 12> {
+        SVector::from_fn(|_, _| self.uniform(-scale, scale))
+    }
+
+    pub(crate) fn unit_vector(&mut self) -> Vector3<f64> {
+        loop {
+            let v = self.vector(1.0);
+            let n = v.norm();
+            if n > 0.1 && n <= 1.0 {
+                return v / n;
+            }
+        }
+    }
+
+    pub(crate) fn rotation(&mut self) -> UnitQuaternion<f64> {
+        let axis = self.unit_vector();
+        UnitQuaternion::from_scaled_axis(axis * self.uniform(0.0, std::f64::consts::PI))
+    }
+
+    /// A pose within a 2 m cube.
+    pub(crate) fn pose(&mut self) -> Isometry3<f64> {
+        Isometry3::from_parts(Translation3::from(self.vector(1.0)), self.rotation())
+    }
+
+    /// Segment-like parameters: 0.2–0.5 m long, angles within ±0.4 rad of a right angle.
+    pub(crate) fn params(&mut self) -> SegmentParameters {
+        let h = std::f64::consts::FRAC_PI_2;
+        SegmentParameters::new(
+            self.uniform(0.2, 0.5),
+            self.uniform(h - 0.4, h + 0.4),
+            self.uniform(h - 0.4, h + 0.4),
+            self.uniform(h - 0.4, h + 0.4),
+        )
+        .unwrap()
+    }
+}
+
+/// `max |a − b| ≤ tol · max(1, max |b|)`: relative to the reference's scale, absolute below 1.
+#[track_caller]
+pub(crate) fn assert_close<R: Dim, C: Dim, S1, S2>(
+    a: &Matrix<f64, R, C, S1>,
+    b: &Matrix<f64, R, C, S2>,
+    tol: f64,
+) where
+    S1: Storage<f64, R, C>,
+    S2: Storage<f64, R, C>,
+{
+    assert_eq!(a.shape(), b.shape());
+    let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    let err = a
+        .iter()
+        .zip(b.iter())
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(
+        err <= tol * scale,
+        "max difference {err:e} > {tol:e} × {scale}\n{a}\nvs\n{b}"
+    );
+}
+
+/// Central-difference Jacobian of `f` at `x` (step 1e-6: the functions tested are polynomials
+/// of degree ≤ 2 in `x`, so only rounding, about 1e-10, remains).
+pub(crate) fn fd_jacobian<const M: usize>(
+    x: &SVector<f64, 12>,
+    f: impl Fn(&SVector<f64, 12>) -> SVector<f64, M>,
+) -> SMatrix<f64, M, 12> {
+    let h = 1e-6;
+    let mut jac = SMatrix::<f64, M, 12>::zeros();
+    for j in 0..12 {
+        let (mut plus, mut minus) = (*x, *x);
+        plus[j] += h;
+        minus[j] -= h;
+        jac.set_column(j, &((f(&plus) - f(&minus)) / (2.0 * h)));
+    }
+    jac
+}
