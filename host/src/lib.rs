@@ -14,6 +14,7 @@
 //! - [`distance`]: closest points and signed distances to a triangle mesh, through a BVH
 //!   ([`distance::Bvh`]) tested against brute force.
 //! - [`filter`]: zero-lag Butterworth low-pass (SciPy `filtfilt` edges) and finite differences.
+//! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
@@ -44,6 +45,7 @@ pub mod msk;
 pub mod osim;
 pub mod plot;
 pub mod pose;
+pub mod qp_reference;
 pub mod spp;
 pub mod stl;
 pub mod sto;

@@ -11,6 +11,8 @@
 //!   coordinates.
 //! - [`inertia`]: mass, centre of mass and inertia tensor ([`InertialParameters`]) into the
 //!   generalised mass matrix `G` and the generalised weight vector `P`.
+//! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
+//!   the Harrington hip regression, malleoli and epicondyle midpoints).
 //!
 //! Methods work on one segment; the free functions of the same name work on a whole model.
 //!
@@ -30,6 +32,7 @@
 
 pub mod inertia;
 pub mod interpolation;
+pub mod joint_centre;
 pub mod segment;
 
 #[cfg(test)]
