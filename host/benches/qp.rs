@@ -88,19 +88,6 @@ fn sequence() -> Vec<Problem<f64, N, M>> {
         .collect()
 }
 
-fn to_f32(p: &Problem<f64, N, M>) -> Problem<f32, N, M> {
-    let c = |v: f64| v as f32;
-    Problem {
-        H: p.H.map(|r| r.map(c)),
-        f: p.f.map(c),
-        A: p.A.map(|r| r.map(c)),
-        b_lower: p.b_lower.map(c),
-        b_upper: p.b_upper.map(c),
-        x_lower: p.x_lower.map(c),
-        x_upper: p.x_upper.map(c),
-    }
-}
-
 /// Solves the whole sequence with the core solver, warm-started from the previous sample when
 /// `warm`; calls `each` around every solve (for individual timing). Returns the warm count.
 fn run_core<T: genu_core::qp::Real>(
@@ -139,7 +126,7 @@ fn plain(f: &mut dyn FnMut()) {
 
 fn sequences(c: &mut Criterion) {
     let seq64 = sequence();
-    let seq32: Vec<_> = seq64.iter().map(to_f32).collect();
+    let seq32: Vec<_> = seq64.iter().map(Problem::cast::<f32>).collect();
     let mut g = c.benchmark_group("qp: 1000 knee QPs");
     g.sample_size(10);
     g.bench_function("core f32 cold", |b| {
@@ -177,7 +164,7 @@ fn median_per_solve(
 
 fn summary(_: &mut Criterion) {
     let seq64 = sequence();
-    let seq32: Vec<_> = seq64.iter().map(to_f32).collect();
+    let seq32: Vec<_> = seq64.iter().map(Problem::cast::<f32>).collect();
     let passes = 5;
     let mut warm32 = 0;
     let f32_cold = median_per_solve(passes, |t| {

@@ -121,19 +121,6 @@ fn build(d: &Draw, s: &Shape) -> Option<P64> {
     (gram_det(&p.A) > 1e-3).then_some(p)
 }
 
-fn to_f32(p: &P64) -> Problem<f32, N, M> {
-    let c = |v: f64| v as f32;
-    Problem {
-        H: p.H.map(|r| r.map(c)),
-        f: p.f.map(c),
-        A: p.A.map(|r| r.map(c)),
-        b_lower: p.b_lower.map(c),
-        b_upper: p.b_upper.map(c),
-        x_lower: p.x_lower.map(c),
-        x_upper: p.x_upper.map(c),
-    }
-}
-
 fn to_f64(p: &Problem<f32, N, M>) -> P64 {
     let c = |v: f32| v as f64;
     Problem {
@@ -382,7 +369,7 @@ const KKT_F32: KktTol = KktTol {
 };
 
 fn check_f32(p64: &P64, worst: &Worst) -> Result<(), TestCaseError> {
-    let p32 = to_f32(p64);
+    let p32 = p64.cast::<f32>();
     // The reference solves exactly the data the f32 solver saw.
     let p = to_f64(&p32);
     let mut solver = Solver::<f32, N, M>::new(Settings::default()).unwrap();

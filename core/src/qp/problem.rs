@@ -38,6 +38,21 @@ pub struct Problem<T, const N: usize, const M: usize> {
 
 #[allow(non_snake_case)]
 impl<T: Real, const N: usize, const M: usize> Problem<T, N, M> {
+    /// The same problem in another precision (e.g. the f32 device problem from an f64 host one),
+    /// rounding each entry through `f64`.
+    pub fn cast<U: Real>(&self) -> Problem<U, N, M> {
+        let c = |v: T| U::from_f64(v.to_f64());
+        Problem {
+            H: self.H.map(|row| row.map(c)),
+            f: self.f.map(c),
+            A: self.A.map(|row| row.map(c)),
+            b_lower: self.b_lower.map(c),
+            b_upper: self.b_upper.map(c),
+            x_lower: self.x_lower.map(c),
+            x_upper: self.x_upper.map(c),
+        }
+    }
+
     /// The problem `min ½xᵀHx + fᵀx` with every row zero and every side absent.
     pub fn new(H: [[T; N]; N], f: [T; N]) -> Self {
         Self {
