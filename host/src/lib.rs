@@ -49,6 +49,8 @@ pub mod qp_reference;
 pub mod spp;
 pub mod stl;
 pub mod sto;
+#[cfg(test)]
+mod test_rng;
 pub mod trajectory;
 pub mod trc;
 pub mod trial;

@@ -8,25 +8,9 @@ use crate::data_or_skip;
 use crate::mesh::{LengthUnit, TriMesh};
 use crate::pose::gc::implant_to_genu;
 
-/// A deterministic generator (splitmix64).
-struct Rng(u64);
+use crate::test_rng::Rng;
 
 impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn gaussian(&mut self) -> f64 {
-        let u = self.uniform(f64::MIN_POSITIVE, 1.0);
-        let v = self.uniform(0.0, 1.0);
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
     fn unit(&mut self) -> Vector3<f64> {
         loop {
             let v = Vector3::new(self.gaussian(), self.gaussian(), self.gaussian());

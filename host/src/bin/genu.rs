@@ -33,33 +33,7 @@ enum Command {
     },
     /// Medial and lateral contact points of posed femur and tibia surfaces, frame by frame
     /// (weighted centre of proximity), into a CSV.
-    Contact {
-        /// Femur (or femoral component) surface, STL in metres, in its own frame.
-        #[arg(long, value_name = "STL")]
-        femur: PathBuf,
-        /// Tibia (or tibial insert) surface, STL in metres, in its own frame.
-        #[arg(long, value_name = "STL")]
-        tibia: PathBuf,
-        /// Poses: Grand Challenge fluoroscopy .sto, OpenSim coordinates .sto/.mot (with
-        /// --joint-model) or a genu pose CSV.
-        #[arg(long, value_name = "FILE")]
-        poses: PathBuf,
-        /// The .osim model whose knee joint turns OpenSim coordinates into poses.
-        #[arg(long, value_name = "OSIM")]
-        joint_model: Option<PathBuf>,
-        /// The contact CSV to write (one row per frame, mm).
-        #[arg(long, value_name = "CSV")]
-        out: PathBuf,
-        /// contact.toml with the method's choices (default: the documented defaults).
-        #[arg(long, value_name = "TOML")]
-        config: Option<PathBuf>,
-        /// Print one JSON object per compartment (stable keys) instead of text.
-        #[arg(long)]
-        json: bool,
-        /// Also draw the contact paths on the plateau outline (.png or .svg).
-        #[arg(long, value_name = "PNG|SVG")]
-        plot: Option<PathBuf>,
-    },
+    Contact(ContactArgs),
     /// Fit cubics of flexion to a contact CSV and write the trajectory file.
     Fit {
         /// Contact CSV written by `genu contact`.
@@ -118,25 +92,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Contact {
-            femur,
-            tibia,
-            poses,
-            joint_model,
-            out,
-            config,
-            json,
-            plot,
-        } => run_contact(&ContactArgs {
-            femur,
-            tibia,
-            poses,
-            joint_model,
-            out,
-            config,
-            json,
-            plot,
-        }),
+        Command::Contact(args) => run_contact(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
         Command::Compare { a, b, out } => {
             let comparison = compare::compare_files(&a, &b).context("cannot compare")?;
@@ -156,14 +112,32 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 /// The arguments of `genu contact`.
+#[derive(Debug, clap::Args)]
 struct ContactArgs {
+    /// Femur (or femoral component) surface, STL in metres, in its own frame.
+    #[arg(long, value_name = "STL")]
     femur: PathBuf,
+    /// Tibia (or tibial insert) surface, STL in metres, in its own frame.
+    #[arg(long, value_name = "STL")]
     tibia: PathBuf,
+    /// Poses: Grand Challenge fluoroscopy .sto, OpenSim coordinates .sto/.mot (with
+    /// --joint-model) or a genu pose CSV.
+    #[arg(long, value_name = "FILE")]
     poses: PathBuf,
+    /// The .osim model whose knee joint turns OpenSim coordinates into poses.
+    #[arg(long, value_name = "OSIM")]
     joint_model: Option<PathBuf>,
+    /// The contact CSV to write (one row per frame, mm).
+    #[arg(long, value_name = "CSV")]
     out: PathBuf,
+    /// contact.toml with the method's choices (default: the documented defaults).
+    #[arg(long, value_name = "TOML")]
     config: Option<PathBuf>,
+    /// Print one JSON object per compartment (stable keys) instead of text.
+    #[arg(long)]
     json: bool,
+    /// Also draw the contact paths on the plateau outline (.png or .svg).
+    #[arg(long, value_name = "PNG|SVG")]
     plot: Option<PathBuf>,
 }
 

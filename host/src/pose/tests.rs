@@ -20,22 +20,7 @@ const DM_INSERT: &str = "gc6-dm/Tibial_Insert_contact.stl";
 const LENHART_FEMUR: &str = "lenhart2015/lenhart2015-R-femur-subchondral-bone.stl";
 const LENHART_TIBIA: &str = "lenhart2015/lenhart2015-R-tibia-subchondral-bone.stl";
 
-/// A deterministic generator (splitmix64) for random cases.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [lo, hi).
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use crate::test_rng::Rng;
 
 /// Grid cells: (vertex, unit normal) by cell index.
 type Cells = HashMap<[i64; 3], Vec<(Vector3<f64>, Vector3<f64>)>>;
