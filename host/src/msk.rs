@@ -13,6 +13,8 @@
 //!   generalised mass matrix `G` and the generalised weight vector `P`.
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
+//! - [`reference`]: a leg's segments and markers in one reference configuration, the common
+//!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //!
 //! Methods work on one segment; the free functions of the same name work on a whole model.
 //!
@@ -33,6 +35,7 @@
 pub mod inertia;
 pub mod interpolation;
 pub mod joint_centre;
+pub mod reference;
 pub mod segment;
 
 #[cfg(test)]
