@@ -11,6 +11,8 @@
 //!   coordinates.
 //! - [`inertia`]: mass, centre of mass and inertia tensor ([`InertialParameters`]) into the
 //!   generalised mass matrix `G` and the generalised weight vector `P`.
+//! - [`segment_inertia`]: the scaled segment inertial parameters of Dumas, Chèze & Verriest
+//!   (2007) for pelvis, thigh, shank and foot.
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
@@ -37,6 +39,7 @@ pub mod interpolation;
 pub mod joint_centre;
 pub mod reference;
 pub mod segment;
+pub mod segment_inertia;
 
 #[cfg(test)]
 mod test_support;
