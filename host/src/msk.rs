@@ -13,6 +13,8 @@
 //!   generalised mass matrix `G` and the generalised weight vector `P`.
 //! - [`segment_inertia`]: the scaled segment inertial parameters of Dumas, Chèze & Verriest
 //!   (2007) for pelvis, thigh, shank and foot.
+//! - [`derivatives`]: consistent `Q̇`, `Q̈` over a trial (zero-lag filter, central differences,
+//!   projection on the constraint null space).
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
@@ -34,6 +36,7 @@
 //!   `n1` and `n3` are in metres and `n2` is a fraction of `v` (dimensionless).
 //! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
 
+pub mod derivatives;
 pub mod inertia;
 pub mod interpolation;
 pub mod joint_centre;
