@@ -15,6 +15,8 @@
 //!   (2007) for pelvis, thigh, shank and foot.
 //! - [`derivatives`]: consistent `Q̇`, `Q̈` over a trial (zero-lag filter, central differences,
 //!   projection on the constraint null space).
+//! - [`external`]: external wrenches (the ground reaction at the centre of pressure with its free
+//!   moment) as generalised forces on a segment's natural coordinates.
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
@@ -37,6 +39,7 @@
 //! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
 
 pub mod derivatives;
+pub mod external;
 pub mod inertia;
 pub mod interpolation;
 pub mod joint_centre;
