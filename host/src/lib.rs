@@ -16,6 +16,7 @@
 //! - [`filter`]: zero-lag Butterworth low-pass (SciPy `filtfilt` edges) and finite differences.
 //! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
+//! - [`muscle`]: gait2392's musculotendon units on the segments: lengths and generalised lever arms.
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
 //!     `.osim`, CSV of 4×4 matrices) and the knee's ZXY angles, flexion positive;
@@ -42,6 +43,7 @@ pub mod implant;
 pub mod inspect;
 pub mod mesh;
 pub mod msk;
+pub mod muscle;
 pub mod osim;
 pub mod plot;
 pub mod pose;
