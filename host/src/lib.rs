@@ -17,6 +17,7 @@
 //! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
 //! - [`muscle`]: gait2392's musculotendon units on the segments: lengths and generalised lever arms.
+//! - [`static_opt`]: per-frame static optimisation with Lagrange multipliers (clarabel).
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
 //!     `.osim`, CSV of 4×4 matrices) and the knee's ZXY angles, flexion positive;
@@ -49,6 +50,7 @@ pub mod plot;
 pub mod pose;
 pub mod qp_reference;
 pub mod spp;
+pub mod static_opt;
 pub mod stl;
 pub mod sto;
 #[cfg(test)]
