@@ -19,6 +19,8 @@
 //!   moment) as generalised forces on a segment's natural coordinates.
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
+//! - [`newton_euler`]: classical inverse dynamics from the ground up and the knee's external
+//!   moments (KAM, KFM, rotation) in the tibia frame.
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //!
@@ -43,6 +45,7 @@ pub mod external;
 pub mod inertia;
 pub mod interpolation;
 pub mod joint_centre;
+pub mod newton_euler;
 pub mod reference;
 pub mod segment;
 pub mod segment_inertia;
