@@ -17,6 +17,8 @@
 //! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
 //! - [`muscle`]: gait2392's musculotendon units on the segments: lengths and generalised lever arms.
+//! - [`gait`]: stance window, curves over 0–100 % stance, pk1/pk2 and impulses; [`validate`]:
+//!   RMSE (N, BW), R² and peak errors between a predicted and a measured curve.
 //! - [`static_opt`]: per-frame static optimisation with Lagrange multipliers (clarabel).
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
@@ -40,6 +42,7 @@ pub mod contact;
 pub mod data;
 pub mod distance;
 pub mod filter;
+pub mod gait;
 pub mod implant;
 pub mod inspect;
 pub mod mesh;
@@ -58,3 +61,4 @@ mod test_rng;
 pub mod trajectory;
 pub mod trc;
 pub mod trial;
+pub mod validate;

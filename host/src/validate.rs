@@ -1,0 +1,119 @@
+//! Agreement between a predicted and a measured curve over stance (e.g. medial contact force
+//! against the instrumented implant): RMSE in N and body weights, R², and peak errors.
+//!
+//! # Definitions (both curves on the same 0–100 % grid, [`crate::gait::StanceCurve`])
+//! - `rmse_n = √(mean (p − m)²)`; `rmse_bw = rmse_n / (m_body g)`.
+//! - `r2`: the square of Pearson's correlation between `p` and `m`, as reported in the Grand
+//!   Challenge (Kinney et al. 2013); it is blind to offsets and gains, hence also
+//!   `determination = 1 − Σ(p − m)² / Σ(m − m̄)²`, which is not.
+//! - `pk1_error_pct = 100 (pk1_p − pk1_m) / pk1_m`, likewise pk2 (positive: overestimate).
+
+use crate::gait::{GaitError, StanceCurve};
+use crate::implant::body_weight_n;
+
+/// The agreement of one predicted curve with the measured one.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Agreement {
+    /// Root-mean-square error (N).
+    pub rmse_n: f64,
+    /// The same in body weights.
+    pub rmse_bw: f64,
+    /// Squared Pearson correlation.
+    pub r2: f64,
+    /// Coefficient of determination `1 − SS_res / SS_tot` (can be negative).
+    pub determination: f64,
+    /// First-peak error (% of the measured pk1).
+    pub pk1_error_pct: f64,
+    /// Second-peak error (% of the measured pk2).
+    pub pk2_error_pct: f64,
+    /// First-peak error (N).
+    pub pk1_error_n: f64,
+    /// Second-peak error (N).
+    pub pk2_error_n: f64,
+}
+
+/// Compares `predicted` with `measured` (both in N) for a subject of `mass_kg`.
+pub fn agreement(
+    predicted: &StanceCurve,
+    measured: &StanceCurve,
+    mass_kg: f64,
+) -> Result<Agreement, GaitError> {
+    let (p, m) = (&predicted.values, &measured.values);
+    if p.len() != m.len() || p.is_empty() {
+        return Err(GaitError::LengthMismatch {
+            what: "predicted curve",
+            found: p.len(),
+            expected: m.len(),
+        });
+    }
+    let n = p.len() as f64;
+    let ss_res: f64 = p.iter().zip(m).map(|(a, b)| (a - b).powi(2)).sum();
+    let rmse_n = (ss_res / n).sqrt();
+    let (mp, mm) = (p.iter().sum::<f64>() / n, m.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in p.iter().zip(m) {
+        sxy += (a - mp) * (b - mm);
+        sxx += (a - mp).powi(2);
+        syy += (b - mm).powi(2);
+    }
+    let r2 = if sxx > 0.0 && syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        f64::NAN
+    };
+    let (pp, pm) = (predicted.peaks(), measured.peaks());
+    Ok(Agreement {
+        rmse_n,
+        rmse_bw: rmse_n / body_weight_n(mass_kg),
+        r2,
+        determination: 1.0 - ss_res / syy,
+        pk1_error_pct: 100.0 * (pp.pk1 - pm.pk1) / pm.pk1,
+        pk2_error_pct: 100.0 * (pp.pk2 - pm.pk2) / pm.pk2,
+        pk1_error_n: pp.pk1 - pm.pk1,
+        pk2_error_n: pp.pk2 - pm.pk2,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+
+    fn curve(f: impl Fn(f64) -> f64) -> StanceCurve {
+        StanceCurve {
+            values: (0..=100).map(|i| f(i as f64 / 100.0)).collect(),
+            duration_s: 0.6,
+        }
+    }
+
+    #[test]
+    fn offset_and_gain_against_hand_computed_values() {
+        let m = curve(|s| 1000.0 * (std::f64::consts::PI * s).sin());
+        // A constant offset of 100 N: RMSE exactly 100 N, r² = 1, determination < 1,
+        // peaks 10 % high (the measured peaks are 1000 N at 50 %).
+        let p = curve(|s| 1000.0 * (std::f64::consts::PI * s).sin() + 100.0);
+        let a = agreement(&p, &m, 80.0).unwrap();
+        assert!((a.rmse_n - 100.0).abs() < 1e-9);
+        assert!((a.rmse_bw - 100.0 / (80.0 * 9.81)).abs() < 1e-12);
+        assert!((a.r2 - 1.0).abs() < 1e-12 && a.determination < 1.0);
+        assert!((a.pk1_error_pct - 10.0).abs() < 1e-9 && (a.pk2_error_pct - 10.0).abs() < 1e-9);
+        // Identical curves: zero errors, determination 1.
+        let a = agreement(&m, &m, 80.0).unwrap();
+        assert!(a.rmse_n == 0.0 && (a.determination - 1.0).abs() < 1e-15);
+        // Anti-correlated shape: r² = 1 still (squared correlation), determination very negative.
+        let q = curve(|s| 1000.0 - 1000.0 * (std::f64::consts::PI * s).sin());
+        let a = agreement(&q, &m, 80.0).unwrap();
+        assert!((a.r2 - 1.0).abs() < 1e-12 && a.determination < -1.0);
+    }
+
+    #[test]
+    fn different_grids_are_an_error() {
+        let m = curve(|s| s);
+        let p = StanceCurve {
+            values: vec![0.0; 50],
+            duration_s: 0.6,
+        };
+        assert!(agreement(&p, &m, 70.0).is_err());
+    }
+}
