@@ -277,3 +277,64 @@ mod tests {
         assert!(e.to_string().starts_with("sample 2"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod jw {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+    use crate::c3d::read_c3d;
+    use crate::data_or_skip;
+    use crate::implant::read_implant_csv;
+
+    /// JW's body mass (data README).
+    const JW_MASS_KG: f64 = 66.7;
+
+    #[test]
+    fn jw_stance_on_plate_2_and_the_implant_peaks() {
+        let c3d = data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
+        let csv = data_or_skip!("gc4-jw/jw_ngait_og3_knee_forces.csv");
+        let trial = read_c3d(&c3d).unwrap();
+        let normal: Vec<f64> = trial.plates[1]
+            .frames(&trial.analog, STANCE_THRESHOLD_N)
+            .iter()
+            .map(|s| s.normal_force_n)
+            .collect();
+        let (a, b) = stance_window(&normal, STANCE_THRESHOLD_N).unwrap();
+        let (start_s, end_s) = (trial.frame_time_s(a), trial.frame_time_s(b));
+        let implant = read_implant_csv(&csv).unwrap();
+        eprintln!(
+            "JW plate-2 stance: frames {a}–{b}, {start_s:.4}–{end_s:.4} s ({:.3} s)",
+            end_s - start_s
+        );
+        // Stance of walking at ~1.2 m/s lasts ~0.6–0.8 s.
+        assert!((0.5..0.9).contains(&(end_s - start_s)));
+        let mut totals = None;
+        for (name, values) in [
+            ("medial", &implant.medial_n),
+            ("lateral", &implant.lateral_n),
+            ("total", &implant.total_n),
+        ] {
+            let c = StanceCurve::new(&implant.time_s, values, start_s, end_s).unwrap();
+            let p = c.peaks();
+            let bw = c.in_bw(JW_MASS_KG).peaks();
+            eprintln!(
+                "implant {name:7}: pk1 {:7.1} N ({:.2} BW) at {:3.0} %, pk2 {:7.1} N ({:.2} BW) at {:3.0} %, impulse {:.1} N·s",
+                p.pk1,
+                bw.pk1,
+                p.pk1_pct,
+                p.pk2,
+                bw.pk2,
+                p.pk2_pct,
+                c.impulse()
+            );
+            if name == "total" {
+                totals = Some(p);
+            }
+        }
+        // README: peak total ≈ 1600 N ≈ 2.45 BW over the trial; it falls in stance.
+        let t = totals.unwrap();
+        let peak = t.pk1.max(t.pk2);
+        assert!((1400.0..1800.0).contains(&peak), "{peak}");
+    }
+}
