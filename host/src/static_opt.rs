@@ -34,6 +34,12 @@
 //!   tangential and axial 1e-12, ligaments 1e-12.
 //!
 //! # Solver
+//! The solver sees scaled data: muscle forces in units of their strength (`F = F_max x̃`),
+//! multipliers in units of [`FORCE_SCALE_N`] (over `|sign|`), the equations divided by
+//! [`FORCE_SCALE_N`] and the objective by its largest diagonal entry. Without this the
+//! activations objective (weights ~1e-7 per N²) left equilibrium residuals of 5e-3 N; scaled,
+//! every variable and row is O(1). Results are returned unscaled.
+//!
 //! clarabel with `verbose = false`, presolve off and structural zeros kept, tolerances
 //! [`SOLVER_TOL`]. [`StaticOptimisation`] keeps one solver and updates `A` and `b` per frame
 //! (`P`, `q` and the cones do not change). A frame that does not solve gets a
@@ -49,6 +55,9 @@ use serde::Deserialize;
 /// Gap and feasibility tolerances given to clarabel (relative to the data, which are in N and
 /// m; the acceptance asks for an equilibrium residual ≤ 1e-6 N).
 pub const SOLVER_TOL: f64 = 1e-10;
+
+/// Typical force (N) that scales the multipliers and the equations for the solver (module docs).
+pub const FORCE_SCALE_N: f64 = 1000.0;
 
 /// Errors of the static optimisation: configuration, sizes, and failed frames.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -435,6 +444,15 @@ impl StaticOptimisation {
             .collect()
     }
 
+    /// `D`: the solver variable `x̃ = X / D` (module docs).
+    fn scales(&self) -> Vec<f64> {
+        self.max_force_n
+            .iter()
+            .copied()
+            .chain(self.rows.iter().map(|r| FORCE_SCALE_N / r.sign.abs()))
+            .collect()
+    }
+
     /// Solves one frame (`frame` names it in errors).
     pub fn solve_frame(
         &mut self,
@@ -473,6 +491,7 @@ impl StaticOptimisation {
             .into());
         }
         let (a, b) = self.constraint_data(input);
+        let scales = DVector::from_vec(self.scales());
         let solver = match self.solver.as_mut() {
             Some(s) => {
                 let updated = s.update_A(&a.nzval).and_then(|()| s.update_b(&b));
@@ -487,7 +506,14 @@ impl StaticOptimisation {
             }
             None => {
                 let nv = m + c;
-                let w = self.weights();
+                let mut w: Vec<f64> = self
+                    .weights()
+                    .iter()
+                    .zip(self.scales())
+                    .map(|(w, d)| w * d * d)
+                    .collect();
+                let top = w.iter().copied().fold(0.0, f64::max);
+                w.iter_mut().for_each(|x| *x /= top);
                 let p = CscMatrix::new(nv, nv, (0..=nv).collect(), (0..nv).collect(), w);
                 let mut cones = vec![SupportedConeT::ZeroConeT(n)];
                 if !self.bound_rows.is_empty() {
@@ -533,7 +559,7 @@ impl StaticOptimisation {
                 .into());
             }
         }
-        let x = DVector::from_column_slice(&sol.x);
+        let x = DVector::from_column_slice(&sol.x).component_mul(&scales);
         let forces_n = x.rows(0, m).into_owned();
         let multipliers = x.rows(m, c).into_owned();
         let residual =
@@ -562,18 +588,21 @@ impl StaticOptimisation {
     /// `A` (CSC, fixed pattern: dense equality block, then one entry per bound row) and `b`.
     fn constraint_data(&self, input: &FrameInput) -> (CscMatrix<f64>, Vec<f64>) {
         let (n, m, c) = (self.coordinates, self.max_force_n.len(), self.rows.len());
+        // Each bound row `coef · X_j ≤ c` becomes `coef · x̃_j ≤ c / D_j`.
         let mut colptr = Vec::with_capacity(m + c + 1);
         let mut rowval = Vec::new();
         let mut nzval = Vec::new();
         colptr.push(0);
+        let d = self.scales();
         let mut bound = self.bound_rows.iter().enumerate().peekable();
-        for j in 0..m + c {
+        for (j, dj) in d.iter().enumerate() {
+            let col = dj / FORCE_SCALE_N;
             for i in 0..n {
                 rowval.push(i);
                 nzval.push(if j < m {
-                    input.lever_arms[(i, j)]
+                    input.lever_arms[(i, j)] * col
                 } else {
-                    -input.jacobian[(j - m, i)]
+                    -input.jacobian[(j - m, i)] * col
                 });
             }
             while let Some(&(r, &(v, coef, _))) = bound.peek() {
@@ -590,8 +619,8 @@ impl StaticOptimisation {
         let b = input
             .b
             .iter()
-            .copied()
-            .chain(self.bound_rows.iter().map(|&(_, _, c)| c))
+            .map(|x| x / FORCE_SCALE_N)
+            .chain(self.bound_rows.iter().map(|&(j, _, c)| c / d[j]))
             .collect();
         (a, b)
     }

@@ -241,3 +241,110 @@ fn a_body_without_a_map_names_muscle_point_and_body() {
     .to_string();
     assert!(bad.contains("femur_r"), "{bad}");
 }
+
+/// The leg's constraint Jacobian on (thigh, shank, foot) with the pelvis driven: rigid bodies
+/// (18), hip centre fixed in the pelvis (3), knee spherical + hinge (5), ankle spherical + one
+/// angle (4): 30 rows on 36 coordinates, 6 degrees of freedom.
+fn leg_jacobian(q: &[Q; SEGMENTS]) -> nalgebra::DMatrix<f64> {
+    use nalgebra::DMatrix;
+    let mut k = DMatrix::zeros(30, 36);
+    let e3 = nalgebra::Matrix3::<f64>::identity();
+    for s in 0..3 {
+        k.view_mut((6 * s, 12 * s), (6, 12))
+            .copy_from(&q[s + 1].k_r());
+    }
+    let (t, sh, f) = (&q[1], &q[2], &q[3]);
+    // Hip: thigh r_P fixed.
+    k.view_mut((18, 3), (3, 3)).copy_from(&e3);
+    // Knee: thigh r_D − shank r_P = 0; w_t·u_s = 0; w_t·v_s = 0.
+    k.view_mut((21, 6), (3, 3)).copy_from(&e3);
+    k.view_mut((21, 15), (3, 3)).copy_from(&(-e3));
+    k.view_mut((24, 9), (1, 3)).copy_from(&sh.u().transpose());
+    k.view_mut((24, 12), (1, 3)).copy_from(&t.w().transpose());
+    k.view_mut((25, 9), (1, 3)).copy_from(&sh.v_m().transpose());
+    k.view_mut((25, 15), (1, 3)).copy_from(&t.w().transpose());
+    k.view_mut((25, 18), (1, 3))
+        .copy_from(&(-t.w().transpose()));
+    // Ankle: shank r_D − foot r_P = 0; w_s·w_f − const = 0.
+    k.view_mut((26, 18), (3, 3)).copy_from(&e3);
+    k.view_mut((26, 27), (3, 3)).copy_from(&(-e3));
+    k.view_mut((29, 21), (1, 3)).copy_from(&f.w().transpose());
+    k.view_mut((29, 33), (1, 3)).copy_from(&sh.w().transpose());
+    k
+}
+
+#[test]
+fn static_optimisation_on_the_43_units_balances_a_forward_built_frame() {
+    use crate::static_opt::{FrameInput, MultiplierRow, Role, StaticOptConfig, StaticOptimisation};
+    use nalgebra::DVector;
+    let path = data_or_skip!(GAIT2392);
+    let set = right_leg_muscles(&read(&path).unwrap());
+    let fmax: Vec<f64> = set.units.iter().map(|u| u.max_isometric_force_n).collect();
+    let rows = vec![
+        MultiplierRow {
+            role: Role::Other,
+            sign: 1.0
+        };
+        30
+    ];
+    for config in [
+        StaticOptConfig::default(),
+        StaticOptConfig {
+            objective: crate::static_opt::Objective::Activations,
+            upper_bound: true,
+            weights: crate::static_opt::Weights::ACTIVATIONS,
+        },
+    ] {
+        let mut so = StaticOptimisation::new(config, &fmax, &rows, 36).unwrap();
+        let w = DVector::from_vec(so.weights());
+        let mut rng = crate::test_rng::Rng(77);
+        for (frame, knee) in [0.0, -0.3, -0.9, -1.3].into_iter().enumerate() {
+            let (q, _, _) = leg(0.2, knee);
+            let l = set.lever_arms(&q).unwrap().rows(12, 36).into_owned();
+            let k = leg_jacobian(&q);
+            // A feasible frame: 5–20 % of every unit's strength, arbitrary joint reactions.
+            let f =
+                DVector::from_iterator(fmax.len(), fmax.iter().map(|m| m * rng.uniform(0.05, 0.2)));
+            let lambda = DVector::from_fn(30, |_, _| rng.uniform(-800.0, 800.0));
+            let b = &l * &f - k.transpose() * &lambda;
+            let s = so
+                .solve_frame(
+                    frame,
+                    &FrameInput {
+                        b,
+                        lever_arms: l,
+                        jacobian: k,
+                    },
+                )
+                .unwrap();
+            assert!(
+                s.equilibrium_residual < 1e-6,
+                "residual {} N",
+                s.equilibrium_residual
+            );
+            assert!(s.forces_n.iter().all(|&x| x >= 0.0));
+            if config.upper_bound {
+                assert!(
+                    s.forces_n
+                        .iter()
+                        .zip(&fmax)
+                        .all(|(x, m)| *x <= m * (1.0 + 1e-9))
+                );
+            }
+            // The known forces are feasible, so the optimum cannot cost more.
+            let cost = |x: &DVector<f64>| 0.5 * x.component_mul(x).dot(&w);
+            let x_true = DVector::from_iterator(73, f.iter().chain(lambda.iter()).copied());
+            let x =
+                DVector::from_iterator(73, s.forces_n.iter().chain(s.multipliers.iter()).copied());
+            assert!(cost(&x) <= cost(&x_true) * (1.0 + 1e-9));
+            eprintln!(
+                "{:?} knee {knee:5.2}: residual {:.2e} N, {} iterations, cost {:.4e} ≤ {:.4e}",
+                config.objective,
+                s.equilibrium_residual,
+                s.iterations,
+                cost(&x),
+                cost(&x_true)
+            );
+        }
+    }
+}
