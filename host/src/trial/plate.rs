@@ -151,22 +151,13 @@ impl ForcePlate {
         let (force_p, moment_p) = self.wrench_in_plate(values);
         let force_n = to_lab(axes, force_p);
         let moment_nm = to_lab(axes, moment_p);
-        let up = scale(axes[2], -1.0);
-        let normal_force_n = dot(force_n, up);
-        let mut sample = PlateSample {
+        PlateSample::from_wrench(
             force_n,
             moment_nm,
-            normal_force_n,
-            cop_m: None,
-            free_moment_nm: f64::NAN,
-        };
-        if normal_force_n > min_normal_force_n && moment_nm.iter().all(|m| m.is_finite()) {
-            // With r = CoP − C in the surface plane: M = r × F + T·up, so up × M = r (up · F).
-            let r = scale(cross(up, moment_nm), 1.0 / normal_force_n);
-            sample.cop_m = Some(add(self.centre_m(), r));
-            sample.free_moment_nm = dot(sub(moment_nm, cross(r, force_n)), up);
-        }
-        sample
+            self.centre_m(),
+            scale(axes[2], -1.0),
+            min_normal_force_n,
+        )
     }
 
     /// One sample per analog sample.
@@ -209,6 +200,33 @@ impl ForcePlate {
 }
 
 impl PlateSample {
+    /// The sample of a ground reaction given as its force and its moment about the surface
+    /// centre `centre_m` of a plate with upward unit normal `up` (lab frame): the centre of
+    /// pressure and free moment only when the normal force exceeds `min_normal_force_n`.
+    pub fn from_wrench(
+        force_n: [f64; 3],
+        moment_nm: [f64; 3],
+        centre_m: [f64; 3],
+        up: [f64; 3],
+        min_normal_force_n: f64,
+    ) -> Self {
+        let normal_force_n = dot(force_n, up);
+        let mut sample = PlateSample {
+            force_n,
+            moment_nm,
+            normal_force_n,
+            cop_m: None,
+            free_moment_nm: f64::NAN,
+        };
+        if normal_force_n > min_normal_force_n && moment_nm.iter().all(|m| m.is_finite()) {
+            // With r = CoP − C in the surface plane: M = r × F + T·up, so up × M = r (up · F).
+            let r = scale(cross(up, moment_nm), 1.0 / normal_force_n);
+            sample.cop_m = Some(add(centre_m, r));
+            sample.free_moment_nm = dot(sub(moment_nm, cross(r, force_n)), up);
+        }
+        sample
+    }
+
     fn unknown() -> Self {
         PlateSample {
             force_n: [f64::NAN; 3],
