@@ -19,7 +19,17 @@ const LENGTHS: SegmentLengths = SegmentLengths {
 /// SCS = lab; the thigh turns about the pelvis Z through the hip centre, the shank about the
 /// thigh Z through the knee centre; ankle at 0. Returns Q and the hip and knee centres.
 fn leg(hip_rad: f64, knee_rad: f64) -> ([Q; SEGMENTS], Vector3<f64>, Vector3<f64>) {
-    let hip = Vector3::new(-0.07, -0.08, 0.085);
+    leg_at(0.085, hip_rad, knee_rad)
+}
+
+/// [`leg`] with the hip centre at `hip_z_m` (negative: the left leg, the mirror image; a
+/// rotation about Z is its own mirror image, so the same angles describe both).
+fn leg_at(
+    hip_z_m: f64,
+    hip_rad: f64,
+    knee_rad: f64,
+) -> ([Q; SEGMENTS], Vector3<f64>, Vector3<f64>) {
+    let hip = Vector3::new(-0.07, -0.08, hip_z_m);
     let pelvis = Q::new(
         Vector3::x(),
         Vector3::zeros(),
@@ -347,4 +357,33 @@ fn static_optimisation_on_the_43_units_balances_a_forward_built_frame() {
             );
         }
     }
+}
+
+#[test]
+fn left_leg_lengths_mirror_the_right() {
+    // gait2392 is left–right symmetric: each _l unit on the mirrored leg has its _r length.
+    let path = data_or_skip!(GAIT2392);
+    let model = read(&path).unwrap();
+    let right = right_leg_muscles(&model);
+    let pelvis = PelvisAnchor {
+        hip_centre_scs_m: Vector3::new(-0.07, -0.08, -0.085),
+        inter_hip_m: 0.17,
+    };
+    let maps = BodyMaps::gait2392_default(&model, Side::Left, &LENGTHS, &pelvis).unwrap();
+    let (q0, _, _) = leg_at(-0.085, 0.0, 0.0);
+    let params = q0.map(|s| SegmentParameters::from_q(&s).unwrap());
+    let left = MuscleSet::from_osim(&model, Side::Left, &maps, &params).unwrap();
+    assert_eq!(left.units.len(), 43);
+    let mut worst: f64 = 0.0;
+    for (hip, knee) in [(0.3, -0.2), (-0.1, -1.0)] {
+        let lr = right.lengths_m(&leg(hip, knee).0).unwrap();
+        let ll = left.lengths_m(&leg_at(-0.085, hip, knee).0).unwrap();
+        for (j, u) in right.units.iter().enumerate() {
+            let mirror = u.name.strip_suffix("_r").unwrap().to_string() + "_l";
+            let k = left.index_of(&mirror).unwrap();
+            worst = worst.max((lr[j] - ll[k]).abs());
+        }
+    }
+    eprintln!("left/right length difference: {worst:.2e} m");
+    assert!(worst < 1e-9, "{worst}");
 }
