@@ -116,6 +116,33 @@ pub struct PelvisAnchor {
     pub inter_hip_m: f64,
 }
 
+impl SegmentLengths {
+    /// The lengths of the thigh, shank and foot parameters (pelvis, thigh, shank, foot order).
+    pub fn from_params(params: &[crate::msk::SegmentParameters; SEGMENTS]) -> Self {
+        Self {
+            thigh_m: params[1].length_m(),
+            shank_m: params[2].length_m(),
+            foot_m: params[3].length_m(),
+        }
+    }
+}
+
+impl PelvisAnchor {
+    /// From the pelvis coordinates and the two hip centres (lab frame, m) in the same
+    /// configuration: `hip_m` (this side) expressed in the pelvis SCS, and `|hip − other|`.
+    pub fn from_pelvis(
+        pelvis: &crate::msk::Q,
+        hip_m: &Vector3<f64>,
+        other_hip_m: &Vector3<f64>,
+    ) -> Result<Self, MuscleError> {
+        let frame = pelvis.frame()?;
+        Ok(Self {
+            hip_centre_scs_m: frame.inverse_transform_point(&(*hip_m).into()).coords,
+            inter_hip_m: (hip_m - other_hip_m).norm(),
+        })
+    }
+}
+
 /// Body name → map, for one leg and the pelvis.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct BodyMaps {

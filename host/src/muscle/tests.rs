@@ -62,10 +62,18 @@ fn params() -> [SegmentParameters; SEGMENTS] {
 }
 
 fn right_leg_muscles(model: &Model) -> MuscleSet {
-    let pelvis = PelvisAnchor {
-        hip_centre_scs_m: Vector3::new(-0.07, -0.08, 0.085),
-        inter_hip_m: 0.17,
-    };
+    // The pelvis SCS is the lab frame in `leg`, so the hip centres are their own SCS coordinates.
+    let (q, hip, _) = leg(0.0, 0.0);
+    let pelvis =
+        PelvisAnchor::from_pelvis(&q[0], &hip, &Vector3::new(hip.x, hip.y, -hip.z)).unwrap();
+    assert!(
+        (pelvis.hip_centre_scs_m - hip).norm() < 1e-15 && (pelvis.inter_hip_m - 0.17).abs() < 1e-15
+    );
+    let from = SegmentLengths::from_params(&params());
+    assert!(
+        (from.shank_m - LENGTHS.shank_m).abs() < 1e-12
+            && (from.foot_m - LENGTHS.foot_m).abs() < 1e-12
+    );
     let maps = BodyMaps::gait2392_default(model, Side::Right, &LENGTHS, &pelvis).unwrap();
     MuscleSet::from_osim(model, Side::Right, &maps, &params()).unwrap()
 }
