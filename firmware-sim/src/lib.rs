@@ -1,7 +1,52 @@
-//! genu-firmware-sim: the firmware loop that wraps `genu-core` on the device.
+//! genu-firmware-sim: the firmware loop that wraps `genu-core` on the orthosis controller.
 //!
-//! The loop (fixed tick, input queue, deadline check, link recovery) arrives with the device
-//! protocol issue. It is generic over a link and a clock so that the same code runs on the host over
-//! a pseudo-terminal and on an emulated Cortex-M4F.
+//! The loop is a library, written once; a platform supplies the two things that differ between
+//! a desktop simulator and the device (the split of mnemOS's Melpomene simulator, which swaps
+//! the UART for another transport):
+//! - a **link**, any `embedded-io` byte stream (`Read`, `ReadReady` and `Write` of
+//!   [`embedded_io`]): a UART on the device, a pseudo-terminal or stdio on the host
+//!   (`genu_host::link`), an in-memory pipe ([`MemLink`]) in tests and soaks;
+//! - a **clock** ([`Clock`]): a microsecond time base for the schedule and a cycle counter for the
+//!   solve cost (SysTick on the device, [`SimClock`] in tests, `std::time::Instant` on the host).
+//!
+//! # Tour
+//! - [`Firmware`]: the loop. [`Firmware::poll`] drains the link into a fixed queue (decoding
+//!   frames with `genu_core::wire`, answering `Hello` and configuration uploads at once);
+//!   [`Firmware::tick`] runs once per fixed period and turns one queued sample into one
+//!   `Estimate`. Counters ([`Counters`]) go out as `Stats`.
+//! - [`Model`]: what the loop runs on each sample, built from the uploaded configuration bytes
+//!   ([`Input`] → [`Output`]). `genu_core`'s estimator implements it; tests use small models.
+//! - [`MemLink`]: a fixed-capacity in-memory duplex link.
+//!
+//! # Timing policy (per sample)
+//! - **Late**: a sample that arrives more than one tick after the time its own `time_us` says it
+//!   was due (measured from the first sample after a configuration) is counted `late`, and
+//!   processed.
+//! - **Stale**: a sample that waited more than [`LoopConfig::stale_after_ticks`] ticks in the
+//!   queue, or whose `seq` does not advance (a duplicate or a reordering), is not solved: the last
+//!   estimate is held and sent again under the sample's `seq`, flagged `STALE`, counted
+//!   `stale_samples`.
+//! - **Deadline**: a solve whose cycle count exceeds [`LoopConfig::deadline_cycles`] is flagged
+//!   `DEADLINE_MISSED` and counted `deadline_misses`; its estimate is still sent.
+//! - **Dropped**: a sample that finds the queue full is discarded, counted `dropped`.
+//!
+//! # Panics
+//! None reachable: every slice access is checked, writes loop on `write` (not `write_all`, which
+//! panics when a writer returns `Ok(0)`), counters wrap. The thumbv7em build in
+//! `firmware-sim/qemu` links with a panic handler that refers to an undefined symbol, so any
+//! panic path left after optimisation fails the link.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![deny(unsafe_code)]
+
+mod clock;
+mod firmware;
+mod link;
+mod model;
+
+pub use clock::{Clock, SimClock};
+pub use firmware::{CONFIG_CAPACITY, Counters, Firmware, LoopConfig, LoopConfigError, QUEUE_LEN};
+pub use link::{MemLink, MemLinkError};
+pub use model::{Input, Model, Output};
+
+/// This firmware's version, `[major, minor, patch]`, sent in `Version`.
+pub const FIRMWARE_VERSION: [u8; 3] = [0, 1, 0];
