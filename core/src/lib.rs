@@ -11,6 +11,12 @@
 //! `thumbv7em-none-eabihf` with no `std` feature, which CI checks on its own because workspace
 //! feature unification would hide a `std` leak.
 //! - [`wire`]: the host ⇄ device protocol (frames, stream accumulator, configuration upload).
+//! - [`reduced`]: the reduced knee model (K muscle groups, two contact forces, three balance
+//!   equations) and the QP it builds per sample; a literature stand-in model.
+//! - [`estimator`]: sample in, estimate out: validation, clamping, warm/cold starts, held
+//!   estimates on failure ([`estimator::DefaultEstimator`]).
+//! - [`config`]: the versioned, CRC-protected device configuration (trajectory, model, limits)
+//!   and its validation.
 //!
 //! # Conventions
 //! - SI units, with the unit in every name (`flexion_rad`, `force_n`, `cop_m`).
@@ -18,6 +24,9 @@
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![deny(unsafe_code)]
 
+pub mod config;
 pub mod contact;
+pub mod estimator;
 pub mod qp;
+pub mod reduced;
 pub mod wire;

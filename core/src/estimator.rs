@@ -1,0 +1,297 @@
+//! The real-time estimator: one [`Sample`] in, one [`Estimate`] out, every sample, never
+//! panicking.
+//!
+//! # One step
+//! 1. **Validate the sample.** NaN/±∞ flexion or load, flexion outside the configured
+//!    plausible range ([`Limits::flexion_min_rad`]..=[`Limits::flexion_max_rad`]), or a force or
+//!    moment component beyond [`Limits::force_max_n`] / [`Limits::moment_max_nm`] reject it
+//!    ([`EstimateStatus::Rejected`], wire status `SAMPLE_REJECTED`); nothing is solved.
+//! 2. **Contact points** at the flexion, clamped to the trajectory's fitted range (flag
+//!    `FLEXION_CLAMPED`); the muscle groups are evaluated at the same clamped angle.
+//! 3. **Build the reduced QP** ([`ReducedModel::problem`]).
+//! 4. **Solve**, warm-started from the previous sample's active set, unless there is none (first
+//!    sample, or the previous solve failed) or the input jumped since the last solved sample by
+//!    more than [`Limits::jump_flexion_rad`], [`Limits::jump_force_n`] or
+//!    [`Limits::jump_moment_nm`] on any component: then cold. The solver itself falls back to a
+//!    cold start when the warm start fails, and stops at [`Limits::max_iterations`] (flag
+//!    `COLD_START` whenever the result did not come from the warm start).
+//! 5. **On anything but `Solved`** the estimate carries the last good forces (zero before the
+//!    first success), `held = true`, and the failing status; the next sample starts cold.
+//!
+//! # Determinism
+//! The state is the last solved input, its active set and the last good estimate, all plain
+//! data: two estimators built from the same configuration and fed the same samples give
+//! bit-identical estimates.
+//!
+//! # Size
+//! `size_of::<DefaultEstimator>()` = **3104 bytes** on every target (checked at compile time
+//! by [`DEFAULT_ESTIMATOR_BYTES`]); 1756 of them are the solver's workspace
+//! ([`crate::qp::KNEE_SOLVER_F32_BYTES`]). A step also puts the QP (≈ 0.8 kB) and the solver's
+//! setup scratch (≈ N² floats) on the stack.
+
+use crate::config::{ConfigError, DeviceConfig, Limits};
+use crate::contact::{ContactError, Trajectory};
+use crate::qp::{ActiveSet, Solver, Start, Status};
+use crate::reduced::{ROWS, ReducedModel};
+use crate::wire::{estimate_flags, estimate_status};
+
+pub use crate::reduced::Sample;
+
+/// Number of muscle groups of the default model (the group set).
+pub const DEFAULT_GROUPS: usize = crate::reduced::stand_in::GROUPS;
+
+/// QP variables of the default model (`DEFAULT_GROUPS + 2`).
+pub const DEFAULT_VARIABLES: usize = DEFAULT_GROUPS + 2;
+
+/// The estimator of the default model.
+pub type DefaultEstimator = Estimator<DEFAULT_GROUPS, DEFAULT_VARIABLES>;
+
+/// The estimate of the default model.
+pub type DefaultEstimate = Estimate<DEFAULT_GROUPS>;
+
+/// Why a sample was rejected before the solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rejection {
+    /// Flexion is NaN or infinite.
+    NonFiniteFlexion,
+    /// Flexion is outside the configured plausible range.
+    FlexionOutOfRange,
+    /// A force or moment component is NaN or infinite.
+    NonFiniteLoad,
+    /// A force component exceeds `force_max_n`.
+    ForceOutOfRange,
+    /// A moment component exceeds `moment_max_nm`.
+    MomentOutOfRange,
+}
+
+/// Outcome of one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EstimateStatus {
+    /// The QP was built and solved with this status (`Solved` or a failure). A model that
+    /// cannot build its QP (degenerate row) reports `NumericalError`.
+    Qp(Status),
+    /// The sample was rejected; nothing was solved.
+    Rejected(Rejection),
+}
+
+/// The estimator's output for one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate<const K: usize> {
+    /// Medial tibiofemoral contact force, compressive positive (N).
+    pub medial_n: f32,
+    /// Lateral tibiofemoral contact force, compressive positive (N).
+    pub lateral_n: f32,
+    /// `medial_n + lateral_n` (N).
+    pub total_n: f32,
+    /// Muscle group forces (N), in the model's group order.
+    pub group_force_n: [f32; K],
+    /// Outcome of this step.
+    pub status: EstimateStatus,
+    /// Solver iterations spent on this sample (0 when rejected).
+    pub iterations: u16,
+    /// How the solver started (`Cold` when nothing was solved).
+    pub start: Start,
+    /// The flexion was outside the trajectory's range and was clamped to it.
+    pub flexion_clamped: bool,
+    /// The forces are the last good estimate's, not this sample's (any status but `Solved`).
+    pub held: bool,
+}
+
+impl<const K: usize> Estimate<K> {
+    /// All-zero forces, held, with `status` (the state before the first success).
+    const fn initial(status: EstimateStatus) -> Self {
+        Self {
+            medial_n: 0.0,
+            lateral_n: 0.0,
+            total_n: 0.0,
+            group_force_n: [0.0; K],
+            status,
+            iterations: 0,
+            start: Start::Cold,
+            flexion_clamped: false,
+            held: true,
+        }
+    }
+
+    /// Whether this sample's QP solved (the forces are this sample's).
+    pub fn is_solved(&self) -> bool {
+        self.status == EstimateStatus::Qp(Status::Solved)
+    }
+
+    /// The wire code of the status ([`estimate_status`]).
+    pub fn status_code(&self) -> u8 {
+        match self.status {
+            EstimateStatus::Qp(s) => estimate_status::from_qp(s),
+            EstimateStatus::Rejected(_) => estimate_status::SAMPLE_REJECTED,
+        }
+    }
+
+    /// The wire flags the estimator knows about ([`estimate_flags`]): `FLEXION_CLAMPED` and
+    /// `COLD_START` (set when a solve ran and did not finish from the warm start). `STALE` and
+    /// `DEADLINE_MISSED` belong to the firmware loop, which ORs them in.
+    pub fn flags(&self) -> u8 {
+        let mut flags = 0;
+        if self.flexion_clamped {
+            flags |= estimate_flags::FLEXION_CLAMPED;
+        }
+        if matches!(self.status, EstimateStatus::Qp(_)) && self.start != Start::Warm {
+            flags |= estimate_flags::COLD_START;
+        }
+        flags
+    }
+}
+
+/// The estimator's whole state (a plain struct; size in the [module docs](self)).
+///
+/// `K` groups and `N = K + 2` QP variables (stable Rust cannot write `K + 2` in a type; a
+/// compile-time assertion in [`Estimator::new`] ties them). Use [`DefaultEstimator`].
+#[derive(Debug, Clone)]
+pub struct Estimator<const K: usize, const N: usize> {
+    model: ReducedModel<K>,
+    trajectory: Trajectory,
+    limits: Limits,
+    solver: Solver<f32, N, ROWS>,
+    /// Active set of the last solved sample, and that sample.
+    warm: Option<(ActiveSet<N, ROWS>, Sample)>,
+    /// The last estimate whose status was `Solved` (zeros before the first).
+    last_good: Estimate<K>,
+}
+
+impl<const K: usize, const N: usize> Estimator<K, N> {
+    /// An estimator for a configuration, which is validated first.
+    pub fn new(config: &DeviceConfig<K>) -> Result<Self, ConfigError> {
+        const { assert!(N == K + 2, "Estimator<K, N> needs N = K + 2") };
+        config.validate()?;
+        let solver = Solver::new(config.limits.settings())
+            .map_err(|_| ConfigError::Limits(crate::config::LimitsError::Iterations))?;
+        Ok(Self {
+            model: config.model,
+            trajectory: config.trajectory,
+            limits: config.limits,
+            solver,
+            warm: None,
+            last_good: Estimate::initial(EstimateStatus::Qp(Status::Solved)),
+        })
+    }
+
+    /// The limits in use.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// Forgets the warm start and the last good estimate (as after [`new`](Self::new)).
+    pub fn reset(&mut self) {
+        self.warm = None;
+        self.last_good = Estimate::initial(EstimateStatus::Qp(Status::Solved));
+    }
+
+    /// One sample in, one estimate out (the steps of the [module docs](self)). Never panics.
+    pub fn step(&mut self, sample: &Sample) -> Estimate<K> {
+        if let Err(rejection) = self.check(sample) {
+            return self.held(EstimateStatus::Rejected(rejection), 0, Start::Cold, false);
+        }
+        let contact = match self.trajectory.evaluate(sample.flexion_rad) {
+            Ok(c) => c,
+            Err(ContactError::NonFiniteFlexion) => {
+                let r = Rejection::NonFiniteFlexion;
+                return self.held(EstimateStatus::Rejected(r), 0, Start::Cold, false);
+            }
+            Err(_) => {
+                let s = EstimateStatus::Qp(Status::NumericalError);
+                return self.held(s, 0, Start::Cold, false);
+            }
+        };
+        let clamped = contact.clamped;
+        let Ok(problem) = self.model.problem::<N>(&contact, sample) else {
+            self.warm = None;
+            let s = EstimateStatus::Qp(Status::NumericalError);
+            return self.held(s, 0, Start::Cold, clamped);
+        };
+        let warm = match &self.warm {
+            Some((set, previous)) if !self.jumped(previous, sample) => Some(set),
+            _ => None,
+        };
+        let solution = self.solver.solve(&problem, warm);
+        let iterations = u16::try_from(solution.iterations).unwrap_or(u16::MAX);
+        if solution.status != Status::Solved {
+            self.warm = None;
+            let s = EstimateStatus::Qp(solution.status);
+            return self.held(s, iterations, solution.start, clamped);
+        }
+        self.warm = Some((solution.active, *sample));
+        let (medial_n, lateral_n, group_force_n) = self.model.forces(&solution.x);
+        let estimate = Estimate {
+            medial_n,
+            lateral_n,
+            total_n: medial_n + lateral_n,
+            group_force_n,
+            status: EstimateStatus::Qp(Status::Solved),
+            iterations,
+            start: solution.start,
+            flexion_clamped: clamped,
+            held: false,
+        };
+        self.last_good = estimate;
+        estimate
+    }
+
+    /// The last good forces with this step's outcome.
+    fn held(
+        &self,
+        status: EstimateStatus,
+        iterations: u16,
+        start: Start,
+        flexion_clamped: bool,
+    ) -> Estimate<K> {
+        Estimate {
+            status,
+            iterations,
+            start,
+            flexion_clamped,
+            held: true,
+            ..self.last_good
+        }
+    }
+
+    fn check(&self, s: &Sample) -> Result<(), Rejection> {
+        let l = &self.limits;
+        if !s.flexion_rad.is_finite() {
+            return Err(Rejection::NonFiniteFlexion);
+        }
+        if !(s.flexion_rad >= l.flexion_min_rad && s.flexion_rad <= l.flexion_max_rad) {
+            return Err(Rejection::FlexionOutOfRange);
+        }
+        if !s.force_n.iter().chain(&s.moment_nm).all(|v| v.is_finite()) {
+            return Err(Rejection::NonFiniteLoad);
+        }
+        if !s.force_n.iter().all(|v| v.abs() <= l.force_max_n) {
+            return Err(Rejection::ForceOutOfRange);
+        }
+        if !s.moment_nm.iter().all(|v| v.abs() <= l.moment_max_nm) {
+            return Err(Rejection::MomentOutOfRange);
+        }
+        Ok(())
+    }
+
+    /// Whether the input moved more than a jump threshold since `previous`.
+    fn jumped(&self, previous: &Sample, s: &Sample) -> bool {
+        let l = &self.limits;
+        let far = |a: &[f32; 3], b: &[f32; 3], limit: f32| {
+            a.iter().zip(b).any(|(x, y)| (x - y).abs() > limit)
+        };
+        (s.flexion_rad - previous.flexion_rad).abs() > l.jump_flexion_rad
+            || far(&s.force_n, &previous.force_n, l.jump_force_n)
+            || far(&s.moment_nm, &previous.moment_nm, l.jump_moment_nm)
+    }
+}
+
+/// Bytes of the default estimator's state.
+pub const DEFAULT_ESTIMATOR_BYTES: usize = core::mem::size_of::<DefaultEstimator>();
+
+const _: () = assert!(
+    DEFAULT_ESTIMATOR_BYTES == 3104,
+    "DefaultEstimator changed size: update the docs"
+);
+
+#[cfg(test)]
+mod tests;

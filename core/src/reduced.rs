@@ -1,0 +1,376 @@
+//! The reduced knee model: K muscle groups and the two tibiofemoral contact forces balance the
+//! measured knee load, as one small QP per sample.
+//!
+//! # Inputs (per sample)
+//! - Knee flexion `θ` (rad, positive in flexion; [`crate::contact`] conventions).
+//! - The intersegmental load on the shank at the knee, in the tibia frame (X anterior,
+//!   Y proximal, Z lateral for a right knee): the force `F` exerted on the shank by the thigh
+//!   side and its moment `M` about the tibia-frame origin (inverse dynamics on the host, the
+//!   orthosis's sensors on a device). In stance `F_y < 0` (the thigh pushes the shank down);
+//!   `M_z > 0` extends the knee, `M_x > 0` adducts the tibia (its distal end moves medially).
+//!
+//! # Unknowns
+//! - `f_j ∈ [0, f_max,j]`, the force of muscle group j, acting on the tibia at the point
+//!   `r_j(θ)` along the unit direction `d_j(θ)` (towards the femur). Both are cubics of θ
+//!   ([`PointPath`]); the direction is normalised on evaluation, so the fitted cubic needs only
+//!   to point the right way.
+//! - `N_m, N_l ≥ 0`, the medial and lateral normal contact forces, compressive positive. The
+//!   femur pushes the tibia along `−Y` (the tibial proximo-distal axis) at the tibial contact
+//!   points `c_m(θ)`, `c_l(θ)` of the [`Trajectory`].
+//!
+//! # Equalities
+//! What the thigh side exerts on the shank is the muscles plus the contacts, so
+//! ```text
+//! axial force      Σ f_j d_j,y                 − N_m          − N_l          = F_y
+//! adduction moment Σ f_j (r_j × d_j)_x         + N_m c_m,z    + N_l c_l,z    = M_x
+//! flexion moment   Σ f_j (r_j × d_j)_z         − N_m c_m,x    − N_l c_l,x    = M_z
+//! ```
+//! (the moment of `−N e_y` at `c` is `(N c_z, 0, −N c_x)`). **Shear (`F_x`, `F_z`) and axial
+//! rotation (`M_y`) are left to the passive structures** (ligaments, menisci, capsule): they are
+//! not balanced, and the estimator does not use them except to validate the sample.
+//!
+//! # Objective
+//! ```text
+//! minimise ½ Σ (f_j / f_max,j)² + ½ w ((N_m / W)² + (N_l / W)²)
+//! ```
+//! with `W` the body weight and `w` = [`DEFAULT_CONTACT_WEIGHT`] = 1e-3 unless configured: the
+//! contact-force weight of the real-time QP study in the project's notes (realtime-qp.md §3.1,
+//! `Σ a_i² + 1e-3 (c_M² + c_L²)` in body weights). It only makes the problem strictly convex:
+//! with three equalities and two contact unknowns the contacts are nearly determined by the
+//! muscles, and the stress term ½Σ(f/f_max)² (Crowninshield & Brand 1981 with power 2, as
+//! OpenSim's static optimisation) picks the muscles.
+//!
+//! # The QP
+//! Variables are scaled to O(1), as the solver's absolute tolerances assume: activations
+//! `a_j = f_j / f_max,j ∈ [0, 1]` first, then `n_m = N_m / W`, `n_l = N_l / W ≥ 0` (no upper
+//! bound). Dividing each equation by `W` and then by the norm of its row gives three unit-norm
+//! rows. So [`ReducedModel::problem`] builds a [`Problem<f32, N, 3>`](Problem) with
+//! `N = K + 2`, `H = diag(1, …, 1, w, w)`, `f = 0`; the f64 twin for host comparisons is
+//! `Problem::cast`. (`N` is a second const parameter because stable Rust cannot write `K + 2`
+//! in a generic type; a compile-time assertion ties them.)
+//!
+//! # Validation
+//! [`ReducedModel::validate`] is the gate the device configuration loader calls: finite
+//! parameters in range, each direction of length 0.5–1.5 and each tibial point within
+//! ±[`POINT_LIMIT_M`] over the trajectory's range, and the lateral contact point at least
+//! [`MIN_CONTACT_SPACING_M`] lateral of the medial one (otherwise the adduction row degenerates).
+//!
+//! [`STAND_IN`](stand_in) holds a literature stand-in model for tests and benchmarks until the
+//! host fits one from the full model.
+
+pub mod stand_in;
+
+use core::fmt;
+
+use crate::contact::{ContactPoints, PointPath, Trajectory};
+use crate::qp::{Problem, Real};
+
+/// Number of equality rows of the reduced QP (axial force, adduction and flexion moments).
+pub const ROWS: usize = 3;
+
+/// Default weight `w` of the contact forces in the objective (body-weight units; see the module
+/// docs for its source).
+pub const DEFAULT_CONTACT_WEIGHT: f32 = 1e-3;
+
+/// Tibial points must stay within ±0.3 m of the tibia-frame origin on every axis (a muscle's
+/// crossing piece is near the knee; farther is a unit or frame mistake).
+pub const POINT_LIMIT_M: f32 = 0.3;
+
+/// The lateral tibial contact point must be at least 10 mm lateral of the medial one (real
+/// knees: 35–50 mm; Winby et al. 2009 use 40 mm).
+pub const MIN_CONTACT_SPACING_M: f32 = 0.010;
+
+/// Accepted body weights: 100–5000 N (about 10–510 kg).
+pub const BODY_WEIGHT_RANGE_N: (f32, f32) = (100.0, 5000.0);
+
+/// Largest accepted group strength, 20 kN (gait2392's vasti pool 4.5 kN).
+pub const F_MAX_LIMIT_N: f32 = 20_000.0;
+
+/// Flexion samples (evenly spaced over the range, ends included) at which direction lengths and
+/// the contact spacing are checked.
+const CHECK_POINTS: usize = 33;
+
+/// One input sample of the reduced model (conventions in the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sample {
+    /// Knee flexion (rad, positive in flexion).
+    pub flexion_rad: f32,
+    /// Force on the shank at the knee exerted by the thigh side, tibia frame (N).
+    pub force_n: [f32; 3],
+    /// Moment of that load about the tibia-frame origin, tibia frame (N·m).
+    pub moment_nm: [f32; 3],
+}
+
+/// One muscle group of the reduced model.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MuscleGroup {
+    /// Strength: the pooled maximum isometric force of the member muscles (N).
+    pub f_max_n: f32,
+    /// Line of action on the tibia, towards the femur (dimensionless cubics of flexion,
+    /// normalised on evaluation), tibia frame.
+    pub direction: PointPath,
+    /// Point of the tibia where the group acts (m, cubics of flexion), tibia frame.
+    pub tibial_point_m: PointPath,
+}
+
+/// The reduced knee model: K muscle groups, the subject's body weight, the contact weight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReducedModel<const K: usize> {
+    /// The muscle groups; group j is QP variable j.
+    pub groups: [MuscleGroup; K],
+    /// Body weight `W` (N): the force scale of the QP (contact variables in body weights).
+    pub body_weight_n: f32,
+    /// Weight `w` of the contact forces in the objective (dimensionless, body weights).
+    pub contact_weight: f32,
+}
+
+/// Why a reduced model was rejected or could not be evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// `N` is not `K + 2` (only reachable by calling [`ReducedModel::problem`] wrongly at run
+    /// time through a generic caller; concrete callers fail to compile).
+    WrongSize,
+    /// Body weight NaN or outside [`BODY_WEIGHT_RANGE_N`].
+    BodyWeight,
+    /// Contact weight NaN or outside `1e-6..=1`.
+    ContactWeight,
+    /// A group's `f_max_n` is not in `(0, F_MAX_LIMIT_N]`.
+    Strength {
+        /// Group index.
+        group: u8,
+    },
+    /// A coefficient of a group's direction or point is NaN or infinite.
+    NonFiniteCoefficient {
+        /// Group index.
+        group: u8,
+    },
+    /// A group's direction is shorter than 0.5 or longer than 1.5 somewhere in the range (or
+    /// degenerate at evaluation).
+    DirectionLength {
+        /// Group index.
+        group: u8,
+    },
+    /// A group's tibial point leaves ±[`POINT_LIMIT_M`] somewhere in the range.
+    PointOutsideBox {
+        /// Group index.
+        group: u8,
+    },
+    /// The lateral contact point is less than [`MIN_CONTACT_SPACING_M`] lateral of the medial
+    /// one somewhere in the range.
+    ContactSpacing,
+    /// A row of the QP came out NaN, infinite or zero (only for unvalidated models or loads).
+    DegenerateRow,
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::WrongSize => f.write_str("reduced model: QP size is not K + 2"),
+            Self::BodyWeight => f.write_str("reduced model: body weight outside 100–5000 N"),
+            Self::ContactWeight => f.write_str("reduced model: contact weight outside 1e-6..1"),
+            Self::Strength { group } => {
+                write!(f, "reduced model: group {group} f_max outside (0, 20 kN]")
+            }
+            Self::NonFiniteCoefficient { group } => {
+                write!(
+                    f,
+                    "reduced model: group {group} has a NaN or infinite coefficient"
+                )
+            }
+            Self::DirectionLength { group } => write!(
+                f,
+                "reduced model: group {group} direction length outside 0.5–1.5 in the range"
+            ),
+            Self::PointOutsideBox { group } => write!(
+                f,
+                "reduced model: group {group} tibial point beyond ±0.3 m in the range"
+            ),
+            Self::ContactSpacing => f.write_str(
+                "reduced model: lateral contact point less than 10 mm lateral of the medial one",
+            ),
+            Self::DegenerateRow => f.write_str("reduced model: a QP row is NaN, infinite or zero"),
+        }
+    }
+}
+
+impl core::error::Error for ModelError {}
+
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn norm(v: [f32; 3]) -> f32 {
+    libm::sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+}
+
+#[allow(clippy::cast_possible_truncation)] // K ≤ 255 is asserted where groups are indexed
+fn group_index(j: usize) -> u8 {
+    j as u8
+}
+
+impl<const K: usize> ReducedModel<K> {
+    /// Index of `n_m` (medial contact, body weights) in the QP variables.
+    pub const MEDIAL: usize = K;
+    /// Index of `n_l` (lateral contact, body weights) in the QP variables.
+    pub const LATERAL: usize = K + 1;
+
+    /// The QP of one sample, `Problem<f32, N, 3>` with `N = K + 2` (see the module docs).
+    ///
+    /// `contact` are the trajectory's points at the (clamped) flexion; the groups are evaluated
+    /// at `contact.flexion_rad` too, so the whole model sees one angle. The sample's flexion is
+    /// not read. Never panics; [`ModelError::DegenerateRow`] for NaN/∞ loads or a model that
+    /// [`validate`](Self::validate) would reject.
+    #[allow(non_snake_case)]
+    pub fn problem<const N: usize>(
+        &self,
+        contact: &ContactPoints,
+        sample: &Sample,
+    ) -> Result<Problem<f32, N, ROWS>, ModelError> {
+        if N != K + 2 {
+            return Err(ModelError::WrongSize);
+        }
+        let theta = contact.flexion_rad;
+        let inv_w = 1.0 / self.body_weight_n;
+        let mut A = [[0.0f32; N]; ROWS];
+        for (j, group) in self.groups.iter().enumerate() {
+            let d_raw = group.direction.sample(theta).position_m;
+            let len = norm(d_raw);
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as degenerate
+            if !(len > 1e-3) {
+                return Err(ModelError::DirectionLength {
+                    group: group_index(j),
+                });
+            }
+            let d = d_raw.map(|v| v / len);
+            let r = group.tibial_point_m.sample(theta).position_m;
+            let m = cross(r, d);
+            let scale = group.f_max_n * inv_w;
+            let column = [d[1] * scale, m[0] * scale, m[2] * scale];
+            for (row, value) in A.iter_mut().zip(column) {
+                if let Some(slot) = row.get_mut(j) {
+                    *slot = value;
+                }
+            }
+        }
+        let cm = contact.medial_tibia.position_m;
+        let cl = contact.lateral_tibia.position_m;
+        let contact_columns = [[-1.0, -1.0], [cm[2], cl[2]], [-cm[0], -cl[0]]];
+        let b_raw = [
+            sample.force_n[1] * inv_w,
+            sample.moment_nm[0] * inv_w,
+            sample.moment_nm[2] * inv_w,
+        ];
+        let mut H = [[0.0f32; N]; N];
+        for (i, row) in H.iter_mut().enumerate() {
+            if let Some(h) = row.get_mut(i) {
+                *h = if i < K { 1.0 } else { self.contact_weight };
+            }
+        }
+        let mut p = Problem::new(H, [0.0; N]);
+        for (i, ((mut row, [med, lat]), b)) in
+            A.into_iter().zip(contact_columns).zip(b_raw).enumerate()
+        {
+            if let Some(slot) = row.get_mut(K) {
+                *slot = med;
+            }
+            if let Some(slot) = row.get_mut(K + 1) {
+                *slot = lat;
+            }
+            let len = libm::sqrtf(row.iter().map(|v| v * v).sum());
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as degenerate
+            if !(len > 0.0 && len.is_finite() && b.is_finite()) {
+                return Err(ModelError::DegenerateRow);
+            }
+            let s = 1.0 / len;
+            let scaled = row.map(|v| v * s);
+            p.set_equality(i, scaled, b * s);
+        }
+        for j in 0..N {
+            let upper = if j < K { 1.0 } else { f32::UNBOUNDED };
+            p.set_bounds(j, 0.0, upper);
+        }
+        Ok(p)
+    }
+
+    /// Contact forces (N) and group forces (N) from a QP solution `x` (activations and body
+    /// weights): `(medial_n, lateral_n, group_force_n)`.
+    pub fn forces<T: Real, const N: usize>(&self, x: &[T; N]) -> (f32, f32, [f32; K]) {
+        #[allow(clippy::cast_possible_truncation)] // reporting in the device's precision
+        let get = |i: usize| x.get(i).map_or(0.0, |v| v.to_f64() as f32);
+        let w = self.body_weight_n;
+        let mut groups = [0.0f32; K];
+        for (j, (g, out)) in self.groups.iter().zip(groups.iter_mut()).enumerate() {
+            *out = get(j) * g.f_max_n;
+        }
+        (get(K) * w, get(K + 1) * w, groups)
+    }
+
+    /// Checks the model against the trajectory it will be evaluated with (see the module
+    /// docs); the first problem found is returned. The trajectory itself is checked by
+    /// [`Trajectory::validate`], which should pass first.
+    pub fn validate(&self, trajectory: &Trajectory) -> Result<(), ModelError> {
+        const {
+            assert!(K <= u8::MAX as usize, "group indices are u8");
+        }
+        let (lo_w, hi_w) = BODY_WEIGHT_RANGE_N;
+        if !(self.body_weight_n >= lo_w && self.body_weight_n <= hi_w) {
+            return Err(ModelError::BodyWeight);
+        }
+        if !(self.contact_weight >= 1e-6 && self.contact_weight <= 1.0) {
+            return Err(ModelError::ContactWeight);
+        }
+        let (lo, hi) = (trajectory.flexion_min_rad, trajectory.flexion_max_rad);
+        for (j, g) in self.groups.iter().enumerate() {
+            let group = group_index(j);
+            if !(g.f_max_n > 0.0 && g.f_max_n <= F_MAX_LIMIT_N) {
+                return Err(ModelError::Strength { group });
+            }
+            let cubics = g
+                .direction
+                .cubics()
+                .into_iter()
+                .chain(g.tibial_point_m.cubics());
+            if !cubics.into_iter().all(|c| c.is_finite()) {
+                return Err(ModelError::NonFiniteCoefficient { group });
+            }
+            for c in g.tibial_point_m.cubics() {
+                #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is out of the box
+                if !(c.max_abs_on(lo, hi) <= POINT_LIMIT_M) {
+                    return Err(ModelError::PointOutsideBox { group });
+                }
+            }
+            for theta in check_grid(lo, hi) {
+                let len = norm(g.direction.sample(theta).position_m);
+                if !(0.5..=1.5).contains(&len) {
+                    return Err(ModelError::DirectionLength { group });
+                }
+            }
+        }
+        for theta in check_grid(lo, hi) {
+            let spacing =
+                trajectory.lateral_tibia.z.value(theta) - trajectory.medial_tibia.z.value(theta);
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN fails
+            if !(spacing >= MIN_CONTACT_SPACING_M) {
+                return Err(ModelError::ContactSpacing);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `CHECK_POINTS` flexions from `lo` to `hi`, ends included.
+fn check_grid(lo: f32, hi: f32) -> impl Iterator<Item = f32> {
+    #[allow(clippy::cast_precision_loss)] // small integers
+    (0..CHECK_POINTS).map(move |i| {
+        let t = i as f32 / (CHECK_POINTS - 1) as f32;
+        lo + (hi - lo) * t
+    })
+}
+
+#[cfg(test)]
+mod tests;
