@@ -16,8 +16,9 @@ use crate::{Clock, FIRMWARE_VERSION, Input, Model, Output};
 pub const QUEUE_LEN: usize = 8;
 
 /// The largest configuration the device accepts, in bytes (two buffers of this size are kept:
-/// the active configuration and the upload in progress).
-pub const CONFIG_CAPACITY: usize = 1024;
+/// the active configuration and the upload in progress). The default estimator's record is
+/// 1259 bytes (`genu_core::config::encoded_len(10)`).
+pub const CONFIG_CAPACITY: usize = 1280;
 
 /// Bytes read from the link per [`Firmware::poll`] at most, so that a flooding link cannot
 /// starve the tick: four of the longest frames.
@@ -30,7 +31,8 @@ pub struct LoopConfig {
     pub tick_hz: u32,
     /// A solve that takes more cycles is a deadline miss.
     pub deadline_cycles: u32,
-    /// A sample that waited more than this many ticks in the queue is stale.
+    /// A sample processed more than this many ticks after it was due is stale, unless the model
+    /// sets its own limit ([`Model::staleness_us`]).
     pub stale_after_ticks: u32,
     /// A `Stats` message goes out every this many ticks (0: only in answer to `Hello`).
     pub stats_every_ticks: u32,
@@ -138,7 +140,8 @@ impl Counters {
 struct Queued {
     seq: u32,
     input: Input,
-    arrived_us: u64,
+    /// Device time at which the stream's schedule says it was due.
+    due_us: u64,
 }
 
 /// The schedule of the stream: the device time at which a sample's `time_us` falls due.
@@ -383,21 +386,15 @@ where
         let now = self.clock.now_us();
         self.counters.samples_received = self.counters.samples_received.wrapping_add(1);
         let period = self.config.period_us();
-        match self.anchor {
-            None => {
-                self.anchor = Some(Anchor {
-                    device_us: now,
-                    sample_us: time_us,
-                });
-            }
-            Some(anchor) => {
-                let due = anchor
-                    .device_us
-                    .saturating_add(time_us.saturating_sub(anchor.sample_us));
-                if now > due.saturating_add(period) {
-                    self.counters.late = self.counters.late.wrapping_add(1);
-                }
-            }
+        let anchor = *self.anchor.get_or_insert(Anchor {
+            device_us: now,
+            sample_us: time_us,
+        });
+        let due_us = anchor
+            .device_us
+            .saturating_add(time_us.saturating_sub(anchor.sample_us));
+        if now > due_us.saturating_add(period) {
+            self.counters.late = self.counters.late.wrapping_add(1);
         }
         let queued = Queued {
             seq,
@@ -406,7 +403,7 @@ where
                 force_n,
                 moment_nm,
             },
-            arrived_us: now,
+            due_us,
         };
         if self.queue.push_back(queued).is_err() {
             self.counters.dropped = self.counters.dropped.wrapping_add(1);
@@ -431,9 +428,12 @@ where
             self.send_estimate(&estimate);
             return;
         };
-        let waited_ticks = now.saturating_sub(queued.arrived_us) / self.config.period_us().max(1);
+        let staleness_us = model.staleness_us().unwrap_or_else(|| {
+            u64::from(self.config.stale_after_ticks).saturating_mul(self.config.period_us())
+        });
+        let age_us = now.saturating_sub(queued.due_us);
         let advances = self.last_seq.is_none_or(|last| seq_after(queued.seq, last));
-        let fresh = advances && waited_ticks <= u64::from(self.config.stale_after_ticks);
+        let fresh = advances && age_us <= staleness_us;
         let (output, cycles) = if fresh {
             let start = self.clock.cycles();
             let mut output = model.step(&queued.input);

@@ -15,17 +15,22 @@
 //!   [`Firmware::tick`] runs once per fixed period and turns one queued sample into one
 //!   `Estimate`. Counters ([`Counters`]) go out as `Stats`.
 //! - [`Model`]: what the loop runs on each sample, built from the uploaded configuration bytes
-//!   ([`Input`] → [`Output`]). `genu_core`'s estimator implements it; tests use small models.
+//!   ([`Input`] → [`Output`]). `genu_core::estimator::Estimator` implements it (configuration
+//!   = a `genu_core::config::DeviceConfig` record, refused with [`config_error_detail`]);
+//!   the loop's own tests use a small exact model.
 //! - [`MemLink`]: a fixed-capacity in-memory duplex link.
+//! - [`gait`]: a synthetic gait-like stream, bit-identical on host and target.
 //!
 //! # Timing policy (per sample)
-//! - **Late**: a sample that arrives more than one tick after the time its own `time_us` says it
-//!   was due (measured from the first sample after a configuration) is counted `late`, and
+//! - **Due time**: the first sample after a configuration anchors the schedule; sample `i` is
+//!   due at `anchor + (time_us_i − time_us_0)` on the device's clock.
+//! - **Late**: a sample that arrives more than one tick after it was due is counted `late`, and
 //!   processed.
-//! - **Stale**: a sample that waited more than [`LoopConfig::stale_after_ticks`] ticks in the
-//!   queue, or whose `seq` does not advance (a duplicate or a reordering), is not solved: the last
-//!   estimate is held and sent again under the sample's `seq`, flagged `STALE`, counted
-//!   `stale_samples`.
+//! - **Stale**: a sample processed more than the model's staleness limit
+//!   ([`Model::staleness_us`]; the configuration's `staleness_us` for the estimator, else
+//!   [`LoopConfig::stale_after_ticks`]) after it was due, or whose `seq` does not advance (a
+//!   duplicate or a reordering), is not solved: the last estimate is held and sent again under
+//!   the sample's `seq`, flagged `STALE`, counted `stale_samples`.
 //! - **Deadline**: a solve whose cycle count exceeds [`LoopConfig::deadline_cycles`] is flagged
 //!   `DEADLINE_MISSED` and counted `deadline_misses`; its estimate is still sent.
 //! - **Dropped**: a sample that finds the queue full is discarded, counted `dropped`.
@@ -39,11 +44,14 @@
 #![deny(unsafe_code)]
 
 mod clock;
+mod estimator;
 mod firmware;
+pub mod gait;
 mod link;
 mod model;
 
 pub use clock::{Clock, SimClock};
+pub use estimator::config_error_detail;
 pub use firmware::{CONFIG_CAPACITY, Counters, Firmware, LoopConfig, LoopConfigError, QUEUE_LEN};
 pub use link::{MemLink, MemLinkError};
 pub use model::{Input, Model, Output};

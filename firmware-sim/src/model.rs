@@ -44,4 +44,10 @@ pub trait Model: Sized {
 
     /// Estimates the contact forces for one sample.
     fn step(&mut self, input: &Input) -> Output;
+
+    /// How long after its due time a sample may be processed before it is stale, in µs;
+    /// `None` leaves it to [`LoopConfig::stale_after_ticks`](crate::LoopConfig::stale_after_ticks).
+    fn staleness_us(&self) -> Option<u64> {
+        None
+    }
 }

@@ -1,0 +1,61 @@
+//! genu-core's estimator as the loop's [`Model`].
+
+use genu_core::config::{ConfigError, DeviceConfig};
+use genu_core::estimator::{Estimator, Sample};
+
+use crate::{CONFIG_CAPACITY, Input, Model, Output};
+
+/// The `detail` of `Fault { ConfigInvalid }` for each [`ConfigError`]: 1 wrong length, 2 bad
+/// magic, 3 unsupported format version, 4 group count, 5 record CRC, 6 trajectory record,
+/// 7 trajectory, 8 model, 9 limits, 10 buffer, 0 anything newer.
+pub fn config_error_detail(error: &ConfigError) -> u32 {
+    match error {
+        ConfigError::WrongLength { .. } => 1,
+        ConfigError::BadMagic => 2,
+        ConfigError::UnsupportedVersion { .. } => 3,
+        ConfigError::GroupCount { .. } => 4,
+        ConfigError::Crc { .. } => 5,
+        ConfigError::TrajectoryRecord(_) => 6,
+        ConfigError::Trajectory(_) => 7,
+        ConfigError::Model(_) => 8,
+        ConfigError::Limits(_) => 9,
+        ConfigError::BufferTooSmall { .. } => 10,
+        _ => 0,
+    }
+}
+
+impl<const K: usize, const N: usize> Model for Estimator<K, N> {
+    fn from_config(bytes: &[u8]) -> Result<Self, u32> {
+        const {
+            assert!(
+                DeviceConfig::<K>::ENCODED_LEN <= CONFIG_CAPACITY,
+                "the device configuration does not fit the upload buffer"
+            );
+        };
+        let config = DeviceConfig::<K>::from_bytes(bytes).map_err(|e| config_error_detail(&e))?;
+        Estimator::new(&config).map_err(|e| config_error_detail(&e))
+    }
+
+    fn step(&mut self, input: &Input) -> Output {
+        let estimate = Estimator::step(
+            self,
+            &Sample {
+                flexion_rad: input.flexion_rad,
+                force_n: input.force_n,
+                moment_nm: input.moment_nm,
+            },
+        );
+        Output {
+            medial_n: estimate.medial_n,
+            lateral_n: estimate.lateral_n,
+            total_n: estimate.total_n,
+            status: estimate.status_code(),
+            iterations: estimate.iterations,
+            flags: estimate.flags(),
+        }
+    }
+
+    fn staleness_us(&self) -> Option<u64> {
+        Some(u64::from(self.limits().staleness_us))
+    }
+}
