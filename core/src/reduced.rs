@@ -159,7 +159,8 @@ pub enum ModelError {
     /// The lateral contact point is less than [`MIN_CONTACT_SPACING_M`] lateral of the medial
     /// one somewhere in the range.
     ContactSpacing,
-    /// A row of the QP came out NaN, infinite or zero (only for unvalidated models or loads).
+    /// A row of the QP came out NaN or infinite (non-finite loads, or a model that
+    /// [`ReducedModel::validate`] rejects).
     DegenerateRow,
 }
 
@@ -189,7 +190,7 @@ impl fmt::Display for ModelError {
             Self::ContactSpacing => f.write_str(
                 "reduced model: lateral contact point less than 10 mm lateral of the medial one",
             ),
-            Self::DegenerateRow => f.write_str("reduced model: a QP row is NaN, infinite or zero"),
+            Self::DegenerateRow => f.write_str("reduced model: a QP row is NaN or infinite"),
         }
     }
 }
@@ -282,11 +283,12 @@ impl<const K: usize> ReducedModel<K> {
                 *slot = lat;
             }
             let len = libm::sqrtf(row.iter().map(|v| v * v).sum());
-            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as degenerate
-            if !(len > 0.0 && len.is_finite() && b.is_finite()) {
+            if !(len.is_finite() && b.is_finite()) {
                 return Err(ModelError::DegenerateRow);
             }
-            let s = 1.0 / len;
+            // A zero row (nothing acts about that axis) stays as it is: the solver keeps a
+            // consistent one out (b = 0) and reports an inconsistent one as infeasible.
+            let s = if len > 0.0 { 1.0 / len } else { 1.0 };
             let scaled = row.map(|v| v * s);
             p.set_equality(i, scaled, b * s);
         }
