@@ -15,6 +15,9 @@
 //!   ([`distance::Bvh`]) tested against brute force.
 //! - [`filter`]: zero-lag Butterworth low-pass (SciPy `filtfilt` edges) and finite differences.
 //! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
+//! - The device estimator's host side (issue "real-time estimator"): [`device_config`] reads
+//!   and writes the device configuration (the core's binary record, or its TOML view);
+//!   [`stream`] reads and writes sample-stream CSVs (flexion and knee load per sample).
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
@@ -36,6 +39,7 @@ pub mod c3d;
 pub mod compare;
 pub mod contact;
 pub mod data;
+pub mod device_config;
 pub mod distance;
 pub mod filter;
 pub mod implant;
@@ -49,6 +53,7 @@ pub mod qp_reference;
 pub mod spp;
 pub mod stl;
 pub mod sto;
+pub mod stream;
 #[cfg(test)]
 mod test_rng;
 pub mod trajectory;
