@@ -19,6 +19,9 @@
 //!   and writes the device configuration (the core's binary record, or its TOML view);
 //!   [`stream`] reads and writes sample-stream CSVs (flexion and knee load per sample).
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
+//! - The device link (issue "device protocol"): [`link`] runs the firmware loop on a
+//!   pseudo-terminal and drives it from the host (configuration upload, sample stream, counters);
+//!   [`fault_injector`] corrupts frames on the way (drop, bit flip, truncate, duplicate, delay).
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
 //!     `.osim`, CSV of 4×4 matrices) and the knee's ZXY angles, flexion positive;
@@ -41,9 +44,11 @@ pub mod contact;
 pub mod data;
 pub mod device_config;
 pub mod distance;
+pub mod fault_injector;
 pub mod filter;
 pub mod implant;
 pub mod inspect;
+pub mod link;
 pub mod mesh;
 pub mod msk;
 pub mod osim;
@@ -54,7 +59,6 @@ pub mod spp;
 pub mod stl;
 pub mod sto;
 pub mod stream;
-#[cfg(test)]
 mod test_rng;
 pub mod trajectory;
 pub mod trc;

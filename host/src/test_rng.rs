@@ -1,7 +1,9 @@
-//! The tests' deterministic random generator (SplitMix64), so a failing case can be re-run.
+//! The tests' deterministic random generator (SplitMix64), so a failing case can be re-run; it
+//! also drives [`crate::fault_injector`], whose runs a seed must reproduce.
 //! Modules add the draws they need (vectors, rotations, segments) as their own `impl Rng` blocks.
 
 /// SplitMix64 state; `Rng(seed)` starts from the raw state `seed`.
+#[derive(Debug, Clone)]
 pub(crate) struct Rng(pub(crate) u64);
 
 impl Rng {
@@ -20,6 +22,7 @@ impl Rng {
     }
 
     /// Standard normal (Box–Muller).
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(crate) fn gaussian(&mut self) -> f64 {
         let u = self.uniform(f64::MIN_POSITIVE, 1.0);
         let v = self.uniform(0.0, 1.0);

@@ -1,0 +1,74 @@
+//! The device link on the host: the firmware loop on a pseudo-terminal, and the host side that
+//! drives it.
+//!
+//! # Tour
+//! - [`device`]: the firmware side. [`PortLink`] turns a serial port (a real one, or one end of
+//!   a `serialport::TTYPort::pair()` pseudo-terminal) into the `embedded-io` link the
+//!   [`genu_firmware_sim::Firmware`] loop reads; [`HostClock`] is its clock; [`spawn_device`]
+//!   runs the loop in a thread, in real time or as fast as the samples come.
+//! - [`session`]: the host side. [`Session`] writes frames (each led by a `0x00`, so that a
+//!   corrupted predecessor costs only itself), reads and decodes the device's frames in a
+//!   thread, uploads a configuration, streams samples with a window of samples in flight, and
+//!   collects every answer per sample ([`StreamRecord`]).
+//!
+//! The link itself is genu_core::wire's: COBS(postcard ‖ CRC-32) ‖ 0x00.
+
+pub mod device;
+pub mod session;
+
+pub use device::{DeviceHandle, DeviceOptions, HostClock, PortLink, spawn_device};
+pub use session::{
+    EstimateFrame, FrameSink, Session, StreamOptions, StreamRecord, TimedSample, open_pty,
+};
+
+use std::path::PathBuf;
+
+use genu_core::wire::FaultCode;
+
+/// What went wrong on the link.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// A serial port could not be opened.
+    #[error("{}: cannot open the serial port: {source}", path.display())]
+    Open {
+        /// The port.
+        path: PathBuf,
+        /// Why.
+        source: serialport::Error,
+    },
+    /// A pseudo-terminal pair could not be made.
+    #[error("cannot create a pseudo-terminal pair: {0}")]
+    Pty(serialport::Error),
+    /// Reading or writing the port failed.
+    #[error("link I/O: {0}")]
+    Io(#[from] std::io::Error),
+    /// The device did not answer in time.
+    #[error("no answer from the device to {what} within {timeout_ms} ms")]
+    Timeout {
+        /// The request.
+        what: &'static str,
+        /// How long we waited.
+        timeout_ms: u64,
+    },
+    /// The device refused a request.
+    #[error("the device refused {what}: {code} (detail {detail})")]
+    Refused {
+        /// The request.
+        what: &'static str,
+        /// The device's fault code.
+        code: FaultCode,
+        /// The fault's detail.
+        detail: u32,
+    },
+    /// The device speaks another protocol version.
+    #[error("the device speaks protocol version {device}, genu speaks {host}")]
+    Version {
+        /// The device's version.
+        device: u16,
+        /// Ours.
+        host: u16,
+    },
+    /// A configuration longer than the protocol can describe.
+    #[error("configuration of {0} bytes is too long for the wire")]
+    ConfigTooLong(usize),
+}
