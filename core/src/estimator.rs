@@ -31,7 +31,7 @@
 
 use crate::config::{ConfigError, DeviceConfig, Limits};
 use crate::contact::{ContactError, Trajectory};
-use crate::qp::{ActiveSet, Solver, Start, Status};
+use crate::qp::{ActiveSet, Problem, Solver, Start, Status};
 use crate::reduced::{ROWS, ReducedModel};
 use crate::wire::{estimate_flags, estimate_status};
 
@@ -185,27 +185,41 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
         self.last_good = Estimate::initial(EstimateStatus::Qp(Status::Solved));
     }
 
+    /// Steps 1–3 of the [module docs](self): the reduced QP of `sample` and whether its flexion
+    /// was clamped, or why there is none (a rejection, or `Qp(NumericalError)` for a model that
+    /// cannot build its QP). This is the QP [`step`](Self::step) solves; benchmarks and host
+    /// comparisons use it to solve the same sequence with other solvers.
+    pub fn problem(
+        &self,
+        sample: &Sample,
+    ) -> Result<(Problem<f32, N, ROWS>, bool), EstimateStatus> {
+        self.check(sample).map_err(EstimateStatus::Rejected)?;
+        let contact = self
+            .trajectory
+            .evaluate(sample.flexion_rad)
+            .map_err(|e| match e {
+                ContactError::NonFiniteFlexion => {
+                    EstimateStatus::Rejected(Rejection::NonFiniteFlexion)
+                }
+                _ => EstimateStatus::Qp(Status::NumericalError),
+            })?;
+        let problem = self
+            .model
+            .problem::<N>(&contact, sample)
+            .map_err(|_| EstimateStatus::Qp(Status::NumericalError))?;
+        Ok((problem, contact.clamped))
+    }
+
     /// One sample in, one estimate out (the steps of the [module docs](self)). Never panics.
     pub fn step(&mut self, sample: &Sample) -> Estimate<K> {
-        if let Err(rejection) = self.check(sample) {
-            return self.held(EstimateStatus::Rejected(rejection), 0, Start::Cold, false);
-        }
-        let contact = match self.trajectory.evaluate(sample.flexion_rad) {
-            Ok(c) => c,
-            Err(ContactError::NonFiniteFlexion) => {
-                let r = Rejection::NonFiniteFlexion;
-                return self.held(EstimateStatus::Rejected(r), 0, Start::Cold, false);
+        let (problem, clamped) = match self.problem(sample) {
+            Ok(built) => built,
+            Err(status) => {
+                if matches!(status, EstimateStatus::Qp(_)) {
+                    self.warm = None;
+                }
+                return self.held(status, 0, Start::Cold, false);
             }
-            Err(_) => {
-                let s = EstimateStatus::Qp(Status::NumericalError);
-                return self.held(s, 0, Start::Cold, false);
-            }
-        };
-        let clamped = contact.clamped;
-        let Ok(problem) = self.model.problem::<N>(&contact, sample) else {
-            self.warm = None;
-            let s = EstimateStatus::Qp(Status::NumericalError);
-            return self.held(s, 0, Start::Cold, clamped);
         };
         let warm = match &self.warm {
             Some((set, previous)) if !self.jumped(previous, sample) => Some(set),

@@ -17,7 +17,8 @@
 //! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
 //! - The device estimator's host side (issue "real-time estimator"): [`device_config`] reads
 //!   and writes the device configuration (the core's binary record, or its TOML view);
-//!   [`stream`] reads and writes sample-stream CSVs (flexion and knee load per sample).
+//!   [`stream`] reads and writes sample-stream CSVs (flexion and knee load per sample);
+//!   [`bench_qp`] runs the core QP and clarabel side by side on a stream (`genu bench-qp`).
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
 //! - The device link (issue "device protocol"): [`link`] runs the firmware loop on a
 //!   pseudo-terminal and drives it from the host (configuration upload, sample stream, counters);
@@ -38,6 +39,7 @@
 //! their own units at the boundary, and each reader states the conversion it applies.
 
 pub mod anatomy;
+pub mod bench_qp;
 pub mod c3d;
 pub mod compare;
 pub mod contact;

@@ -45,6 +45,23 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Solve the device estimator's QPs of a sample stream with the core (f32 and f64) and
+    /// clarabel side by side: times per solve, contact-force error, iterations.
+    BenchQp {
+        /// Sample stream CSV (time_s, flexion_rad, force_{x,y,z}_n, moment_{x,y,z}_nm; tibia
+        /// frame).
+        #[arg(long, value_name = "STREAM.csv")]
+        input: PathBuf,
+        /// Device configuration: the binary record, or its TOML view (`.toml`).
+        #[arg(long, value_name = "CONFIG")]
+        config: PathBuf,
+        /// Passes over the sequence per solver; the first is a warm-up, not timed.
+        #[arg(long, default_value_t = genu_host::bench_qp::DEFAULT_REPETITIONS)]
+        repetitions: usize,
+        /// Print one JSON object (stable keys) instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Compare two conditions of the same knee (two contact CSVs, B against A), posture by
     /// posture: contact-point shifts and change of minimum distance.
     Compare {
@@ -94,6 +111,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Contact(args) => run_contact(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
+        Command::BenchQp {
+            input,
+            config,
+            repetitions,
+            json,
+        } => run_bench_qp(&input, &config, repetitions, json),
         Command::Compare { a, b, out } => {
             let comparison = compare::compare_files(&a, &b).context("cannot compare")?;
             print!("{comparison}");
@@ -239,6 +262,47 @@ fn run_fit(csv: &Path, out: &Path, json: bool) -> anyhow::Result<()> {
     } else {
         print!("{report}");
         println!("-> {}", out.display());
+    }
+    Ok(())
+}
+
+/// `genu bench-qp`: the summary on stdout, notes on stderr, a spinner while it runs.
+fn run_bench_qp(input: &Path, config: &Path, repetitions: usize, json: bool) -> anyhow::Result<()> {
+    let bar = indicatif::ProgressBar::new(3 * repetitions as u64).with_style(
+        indicatif::ProgressStyle::with_template("bench-qp {bar:40} {pos}/{len} passes {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let (summary, notes, seq) =
+        genu_host::bench_qp::run_files(input, config, repetitions, |label| {
+            bar.set_message(label.to_owned());
+            bar.inc(1);
+        })
+        .with_context(|| format!("bench-qp on {}", input.display()))?;
+    bar.finish_and_clear();
+    if seq.rejected > 0 {
+        eprintln!(
+            "genu: {} sample(s) of {} rejected by the estimator and left out",
+            seq.rejected,
+            input.display()
+        );
+    }
+    let unsolved = [
+        ("core f32", notes.core_f32_unsolved),
+        ("core f64", notes.core_f64_unsolved),
+        ("clarabel", notes.clarabel_unsolved),
+    ];
+    for (who, count) in unsolved {
+        if count > 0 {
+            eprintln!(
+                "genu: {who} did not solve {count} of {} QPs",
+                summary.samples
+            );
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("{summary}");
     }
     Ok(())
 }
