@@ -340,6 +340,9 @@ where
         }
     }
 
+    // Out of line: the new configuration and model are built in this frame, which must not
+    // add to the stack of every poll.
+    #[inline(never)]
     fn commit(&mut self) {
         let received = self.upload.received_len().unwrap_or(0) as u32;
         let mut built: Option<M> = None;
