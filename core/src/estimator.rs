@@ -23,6 +23,14 @@
 //! data: two estimators built from the same configuration and fed the same samples give
 //! bit-identical estimates.
 //!
+//! # Worst case (stand-in model, measured)
+//! - Grid of flexion 0–120° × axial force 0.5–4 BW × adduction moment −60..+10 N·m × flexion
+//!   moment −60..+100 N·m (test `worst_case_iterations_over_a_grid`): 3750 of 3750 points solve;
+//!   at most **10 iterations cold** and **7 warm** (sweeping flexion in 1° steps), cap 100.
+//! - One stride of the synthetic gait at 1 kHz (`genu bench-qp`, `host/benches/estimator.rs`):
+//!   at most 3 iterations warm, 4 cold; ≈ 19 000 x86-64 instructions per step under callgrind
+//!   (`host/examples/estimator_steps.rs`), of which ≈ 17 000 in the solver.
+//!
 //! # Size
 //! `size_of::<DefaultEstimator>()` = **3104 bytes** on every target (checked at compile time
 //! by [`DEFAULT_ESTIMATOR_BYTES`]); 1756 of them are the solver's workspace
