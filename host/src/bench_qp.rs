@@ -2,9 +2,9 @@
 //! clarabel on one sample stream, so that anyone can size hardware.
 //!
 //! # What is timed
-//! The stream's samples go through [`Estimator::problem`] (validation, clamping, the reduced
+//! The stream's samples go through [`Estimator::problem`](genu_core::estimator::Estimator::problem) (validation, clamping, the reduced
 //! QP); rejected samples are left out. Then, per QP, in one run:
-//! - **core f32**: [`Estimator::step`], the device's whole per-sample path (validation, contact
+//! - **core f32**: [`Estimator::step`](genu_core::estimator::Estimator::step), the device's whole per-sample path (validation, contact
 //!   points, QP build, the warm-started solve with its cold fallbacks); its iterations give
 //!   `max_iterations_warm`;
 //! - **core f64**: `Solver<f64>` on the widened QP, warm-started from the previous sample's

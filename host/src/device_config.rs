@@ -2,7 +2,7 @@
 //! ([`genu_core::config`], what is uploaded to the device) and a human-readable TOML view of
 //! the same content.
 //!
-//! [`read`] and [`write`] pick the form by extension: `.toml` is the view, anything else the
+//! [`read()`] and [`write()`] pick the form by extension: `.toml` is the view, anything else the
 //! binary record. Both go through [`DeviceConfig::validate`], so the host never writes or
 //! accepts what the device would refuse.
 //!
