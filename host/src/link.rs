@@ -10,10 +10,13 @@
 //!   corrupted predecessor costs only itself), reads and decodes the device's frames in a
 //!   thread, uploads a configuration, streams samples with a window of samples in flight, and
 //!   collects every answer per sample ([`StreamRecord`]).
+//! - [`replay`]: `genu stream`: a stream file replayed, compared with the estimator in-process,
+//!   summarised ([`replay::ReplaySummary`]) and written as CSV.
 //!
 //! The link itself is genu_core::wire's: COBS(postcard ‖ CRC-32) ‖ 0x00.
 
 pub mod device;
+pub mod replay;
 pub mod session;
 
 pub use device::{DeviceHandle, DeviceOptions, HostClock, PortLink, spawn_device};
@@ -67,6 +70,25 @@ pub enum LinkError {
         device: u16,
         /// Ours.
         host: u16,
+    },
+    /// The stream's sample rate is outside the firmware's 100–1000 Hz.
+    #[error(
+        "the stream's sample rate ({rate_hz} Hz, from its median interval) is outside 100–1000 Hz"
+    )]
+    StreamRate {
+        /// The rate found.
+        rate_hz: f64,
+    },
+    /// The configuration could not be encoded.
+    #[error("cannot encode the device configuration: {0}")]
+    ConfigEncode(String),
+    /// The estimates CSV could not be written.
+    #[error("{}: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
     },
     /// A configuration longer than the protocol can describe.
     #[error("configuration of {0} bytes is too long for the wire")]

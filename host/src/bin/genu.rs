@@ -62,6 +62,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Replay a sample stream to a device (a serial port, or the firmware loop on a
+    /// pseudo-terminal), collect its estimates and compare them with the estimator run
+    /// in-process.
+    Stream(StreamArgs),
     /// Compare two conditions of the same knee (two contact CSVs, B against A), posture by
     /// posture: contact-point shifts and change of minimum distance.
     Compare {
@@ -117,6 +121,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             repetitions,
             json,
         } => run_bench_qp(&input, &config, repetitions, json),
+        Command::Stream(args) => run_stream(&args),
         Command::Compare { a, b, out } => {
             let comparison = compare::compare_files(&a, &b).context("cannot compare")?;
             print!("{comparison}");
@@ -132,6 +137,103 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// The arguments of `genu stream`.
+#[derive(Debug, clap::Args)]
+struct StreamArgs {
+    /// The device: a serial port path, or `pty` to run genu's firmware loop (the estimator of
+    /// the configuration) on a pseudo-terminal.
+    #[arg(long, value_name = "PATH|pty")]
+    port: String,
+    /// Baud rate of a serial port (ignored for `pty`).
+    #[arg(long, default_value_t = 921_600)]
+    baud: u32,
+    /// Send each sample at its time, and run the pty device on the real clock; without it the
+    /// stream goes as fast as the device answers, in simulated time.
+    #[arg(long)]
+    realtime: bool,
+    /// Sample stream CSV (time_s, flexion_rad, force_{x,y,z}_n, moment_{x,y,z}_nm; tibia frame),
+    /// 100–1000 Hz.
+    #[arg(long, value_name = "STREAM.csv")]
+    input: PathBuf,
+    /// Device configuration: the binary record, or its TOML view (`.toml`).
+    #[arg(long, value_name = "CONFIG")]
+    config: PathBuf,
+    /// Write the estimates (one row per estimate received) to this CSV.
+    #[arg(long, value_name = "CSV")]
+    out: Option<PathBuf>,
+    /// Print one JSON object (stable keys) instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `genu stream`: upload, replay, compare; a progress bar while it runs.
+fn run_stream(args: &StreamArgs) -> anyhow::Result<()> {
+    use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES, DefaultEstimator};
+    use genu_host::link::{self, DeviceOptions, Session, StreamOptions, replay};
+
+    let samples = genu_host::stream::read(&args.input)?;
+    let config = genu_host::device_config::read::<DEFAULT_GROUPS>(&args.config)?;
+    let rate_hz = replay::stream_rate_hz(&samples)
+        .with_context(|| format!("cannot stream {}", args.input.display()))?;
+    let (host, device) = if args.port == "pty" {
+        let (host, device_end) = link::open_pty()?;
+        let options = DeviceOptions {
+            loop_config: genu_firmware_sim::LoopConfig::new(
+                rate_hz,
+                link::device::HOST_CYCLES_PER_US,
+            ),
+            realtime: args.realtime,
+        };
+        let handle = link::spawn_device::<DefaultEstimator, _>(device_end, options)
+            .context("cannot start the firmware loop")?;
+        (host, Some(handle))
+    } else {
+        let port = serialport::new(&args.port, args.baud)
+            .timeout(std::time::Duration::from_millis(100))
+            .open_native()
+            .map_err(|source| link::LinkError::Open {
+                path: PathBuf::from(&args.port),
+                source,
+            })?;
+        (port, None)
+    };
+    let tx = host.try_clone_native().map_err(link::LinkError::Pty)?;
+    let mut session = Session::new(tx, host);
+    let bar = indicatif::ProgressBar::new(samples.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("stream {bar:40} {pos}/{len} samples {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let options = StreamOptions {
+        realtime: args.realtime,
+        ..StreamOptions::default()
+    };
+    let record = replay::replay(&mut session, &config, &samples, &options, &mut |n| {
+        bar.set_position(n);
+    })
+    .with_context(|| format!("streaming {} to {}", args.input.display(), args.port))?;
+    bar.finish_and_clear();
+    let diff = replay::max_abs_diff_vs_in_process::<DEFAULT_GROUPS, DEFAULT_VARIABLES>(
+        &config, &samples, &record,
+    )?;
+    let summary = replay::summarize(&record, session.counters().crc_errors, diff);
+    drop(session);
+    if let Some(handle) = device {
+        handle.stop();
+    }
+    if let Some(out) = &args.out {
+        replay::write_csv(out, &samples, &record)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("{summary}");
+        if let Some(out) = &args.out {
+            println!("-> {}", out.display());
+        }
+    }
+    Ok(())
 }
 
 /// The arguments of `genu contact`.

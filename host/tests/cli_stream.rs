@@ -1,0 +1,125 @@
+//! `genu stream --port pty`: the firmware loop on a pseudo-terminal, driven by the CLI.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use std::process::Command;
+
+use genu_core::estimator::Sample;
+use genu_core::reduced::stand_in;
+use genu_firmware_sim::gait;
+use genu_host::stream::{self, StreamSample};
+
+const BODY_WEIGHT_N: f32 = 700.0;
+
+fn genu() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_genu"))
+}
+
+/// A synthetic gait stream at `rate_hz` (see `genu_firmware_sim::gait`), with `nan_at`
+/// samples' vertical force replaced by NaN.
+fn write_stream(path: &std::path::Path, n: u32, rate_hz: u32, nan_at: &[u32]) {
+    let rows: Vec<StreamSample> = (0..n)
+        .map(|i| {
+            let input = gait::sample(i, rate_hz as f32, BODY_WEIGHT_N);
+            let mut force_n = input.force_n;
+            if nan_at.contains(&i) {
+                force_n[1] = f32::NAN;
+            }
+            StreamSample {
+                time_s: f64::from(i) / f64::from(rate_hz),
+                sample: Sample {
+                    flexion_rad: input.flexion_rad,
+                    force_n,
+                    moment_nm: input.moment_nm,
+                },
+            }
+        })
+        .collect();
+    stream::write(
+        path,
+        &rows,
+        &["synthetic gait (genu_firmware_sim::gait), test input"],
+    )
+    .unwrap();
+}
+
+#[test]
+fn stream_over_a_pty_answers_every_sample_identically_to_the_in_process_estimator() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("gait.csv");
+    let config = dir.path().join("device.bin");
+    let out = dir.path().join("estimates.csv");
+    write_stream(&input, 1500, 500, &[700]);
+    genu_host::device_config::write(&config, &stand_in::config(BODY_WEIGHT_N), None).unwrap();
+
+    let run = genu()
+        .args(["stream", "--port", "pty", "--json", "--input"])
+        .arg(&input)
+        .arg("--config")
+        .arg(&config)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let keys = [
+        "samples_sent",
+        "estimates_received",
+        "crc_errors",
+        "dropped",
+        "late",
+        "deadline_misses",
+        "max_abs_diff_vs_inprocess_n",
+    ];
+    let object = json.as_object().unwrap();
+    assert_eq!(object.len(), keys.len(), "{json}");
+    for key in keys {
+        assert!(object.contains_key(key), "{key} missing in {json}");
+    }
+    assert_eq!(json["samples_sent"], 1500);
+    assert_eq!(json["estimates_received"], 1500);
+    assert_eq!(
+        (json["crc_errors"].clone(), json["dropped"].clone()),
+        (0.into(), 0.into())
+    );
+    assert_eq!(json["late"], 0);
+    // Same f32 code on both ends of the pty.
+    assert_eq!(json["max_abs_diff_vs_inprocess_n"].as_f64(), Some(0.0));
+
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "time_s,seq,medial_n,lateral_n,total_n,status,iterations,solve_cycles,flags"
+    );
+    assert_eq!(lines.len(), 1 + 1500);
+    // The NaN sample is answered, flagged rejected (status 17), not dropped.
+    let row_700: Vec<&str> = lines[1 + 700].split(',').collect();
+    assert_eq!((row_700[1], row_700[5]), ("700", "17"));
+}
+
+#[test]
+fn stream_refuses_a_rate_outside_the_firmware_ticks_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("slow.csv");
+    let config = dir.path().join("device.bin");
+    write_stream(&input, 20, 50, &[]);
+    genu_host::device_config::write(&config, &stand_in::config(BODY_WEIGHT_N), None).unwrap();
+    let run = genu()
+        .args(["stream", "--port", "pty", "--input"])
+        .arg(&input)
+        .arg("--config")
+        .arg(&config)
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("slow.csv") && stderr.contains("50 Hz"),
+        "{stderr}"
+    );
+}
