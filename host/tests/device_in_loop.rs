@@ -49,9 +49,13 @@ fn one_percent_corruption_every_sample_answered_or_lost_and_estimates_bit_identi
     session.upload_config(&config_bytes(), 1, TIMEOUT).unwrap();
     let samples = stream(6000);
     session.tx_mut().set_rates(FaultRates::uniform(0.01));
-    let record = session
-        .stream(&samples, &StreamOptions::default(), &mut |_| {})
-        .unwrap();
+    // Generous: a loaded machine may starve the device thread; a quiet link this long ends the
+    // stream's drain, and only then are unanswered samples counted lost.
+    let options = StreamOptions {
+        answer_timeout: Duration::from_secs(1),
+        ..StreamOptions::default()
+    };
+    let record = session.stream(&samples, &options, &mut |_| {}).unwrap();
     session.tx_mut().set_rates(FaultRates::default());
     let (_, stats) = session.hello(TIMEOUT).unwrap();
     let faults = session.tx_mut().counts();

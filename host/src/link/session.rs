@@ -93,7 +93,7 @@ impl Default for StreamOptions {
         Self {
             window: 4,
             realtime: false,
-            answer_timeout: Duration::from_millis(50),
+            answer_timeout: Duration::from_millis(200),
         }
     }
 }
