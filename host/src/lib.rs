@@ -15,11 +15,18 @@
 //!   ([`distance::Bvh`]) tested against brute force.
 //! - [`filter`]: zero-lag Butterworth low-pass (SciPy `filtfilt` edges) and finite differences.
 //! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
+//! - The device estimator's host side (issue "real-time estimator"): [`device_config`] reads
+//!   and writes the device configuration (the core's binary record, or its TOML view);
+//!   [`stream`] reads and writes sample-stream CSVs (flexion and knee load per sample);
+//!   [`bench_qp`] runs the core QP and clarabel side by side on a stream (`genu bench-qp`).
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
 //! - [`muscle`]: gait2392's musculotendon units on the segments: lengths and generalised lever arms.
 //! - [`gait`]: stance window, curves over 0–100 % stance, pk1/pk2 and impulses; [`validate`]:
 //!   RMSE (N, BW), R² and peak errors between a predicted and a measured curve.
 //! - [`static_opt`]: per-frame static optimisation with Lagrange multipliers (clarabel).
+//! - The device link (issue "device protocol"): [`link`] runs the firmware loop on a
+//!   pseudo-terminal and drives it from the host (configuration upload, sample stream, counters);
+//!   [`fault_injector`] corrupts frames on the way (drop, bit flip, truncate, duplicate, delay).
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
 //!     `.osim`, CSV of 4×4 matrices) and the knee's ZXY angles, flexion positive;
@@ -36,15 +43,19 @@
 //! their own units at the boundary, and each reader states the conversion it applies.
 
 pub mod anatomy;
+pub mod bench_qp;
 pub mod c3d;
 pub mod compare;
 pub mod contact;
 pub mod data;
+pub mod device_config;
 pub mod distance;
+pub mod fault_injector;
 pub mod filter;
 pub mod gait;
 pub mod implant;
 pub mod inspect;
+pub mod link;
 pub mod mesh;
 pub mod msk;
 pub mod muscle;
@@ -56,7 +67,7 @@ pub mod spp;
 pub mod static_opt;
 pub mod stl;
 pub mod sto;
-#[cfg(test)]
+pub mod stream;
 mod test_rng;
 pub mod trajectory;
 pub mod trc;

@@ -45,6 +45,27 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Solve the device estimator's QPs of a sample stream with the core (f32 and f64) and
+    /// clarabel side by side: times per solve, contact-force error, iterations.
+    BenchQp {
+        /// Sample stream CSV (time_s, flexion_rad, force_{x,y,z}_n, moment_{x,y,z}_nm; tibia
+        /// frame).
+        #[arg(long, value_name = "STREAM.csv")]
+        input: PathBuf,
+        /// Device configuration: the binary record, or its TOML view (`.toml`).
+        #[arg(long, value_name = "CONFIG")]
+        config: PathBuf,
+        /// Passes over the sequence per solver; the first is a warm-up, not timed.
+        #[arg(long, default_value_t = genu_host::bench_qp::DEFAULT_REPETITIONS)]
+        repetitions: usize,
+        /// Print one JSON object (stable keys) instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Replay a sample stream to a device (a serial port, or the firmware loop on a
+    /// pseudo-terminal), collect its estimates and compare them with the estimator run
+    /// in-process.
+    Stream(StreamArgs),
     /// Compare two conditions of the same knee (two contact CSVs, B against A), posture by
     /// posture: contact-point shifts and change of minimum distance.
     Compare {
@@ -94,6 +115,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Contact(args) => run_contact(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
+        Command::BenchQp {
+            input,
+            config,
+            repetitions,
+            json,
+        } => run_bench_qp(&input, &config, repetitions, json),
+        Command::Stream(args) => run_stream(&args),
         Command::Compare { a, b, out } => {
             let comparison = compare::compare_files(&a, &b).context("cannot compare")?;
             print!("{comparison}");
@@ -109,6 +137,103 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// The arguments of `genu stream`.
+#[derive(Debug, clap::Args)]
+struct StreamArgs {
+    /// The device: a serial port path, or `pty` to run genu's firmware loop (the estimator of
+    /// the configuration) on a pseudo-terminal.
+    #[arg(long, value_name = "PATH|pty")]
+    port: String,
+    /// Baud rate of a serial port (ignored for `pty`).
+    #[arg(long, default_value_t = 921_600)]
+    baud: u32,
+    /// Send each sample at its time, and run the pty device on the real clock; without it the
+    /// stream goes as fast as the device answers, in simulated time.
+    #[arg(long)]
+    realtime: bool,
+    /// Sample stream CSV (time_s, flexion_rad, force_{x,y,z}_n, moment_{x,y,z}_nm; tibia frame),
+    /// 100–1000 Hz.
+    #[arg(long, value_name = "STREAM.csv")]
+    input: PathBuf,
+    /// Device configuration: the binary record, or its TOML view (`.toml`).
+    #[arg(long, value_name = "CONFIG")]
+    config: PathBuf,
+    /// Write the estimates (one row per estimate received) to this CSV.
+    #[arg(long, value_name = "CSV")]
+    out: Option<PathBuf>,
+    /// Print one JSON object (stable keys) instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `genu stream`: upload, replay, compare; a progress bar while it runs.
+fn run_stream(args: &StreamArgs) -> anyhow::Result<()> {
+    use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES, DefaultEstimator};
+    use genu_host::link::{self, DeviceOptions, Session, StreamOptions, replay};
+
+    let samples = genu_host::stream::read(&args.input)?;
+    let config = genu_host::device_config::read::<DEFAULT_GROUPS>(&args.config)?;
+    let rate_hz = replay::stream_rate_hz(&samples)
+        .with_context(|| format!("cannot stream {}", args.input.display()))?;
+    let (host, device) = if args.port == "pty" {
+        let (host, device_end) = link::open_pty()?;
+        let options = DeviceOptions {
+            loop_config: genu_firmware_sim::LoopConfig::new(
+                rate_hz,
+                link::device::HOST_CYCLES_PER_US,
+            ),
+            realtime: args.realtime,
+        };
+        let handle = link::spawn_device::<DefaultEstimator, _>(device_end, options)
+            .context("cannot start the firmware loop")?;
+        (host, Some(handle))
+    } else {
+        let port = serialport::new(&args.port, args.baud)
+            .timeout(std::time::Duration::from_millis(100))
+            .open_native()
+            .map_err(|source| link::LinkError::Open {
+                path: PathBuf::from(&args.port),
+                source,
+            })?;
+        (port, None)
+    };
+    let tx = host.try_clone_native().map_err(link::LinkError::Pty)?;
+    let mut session = Session::new(tx, host);
+    let bar = indicatif::ProgressBar::new(samples.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("stream {bar:40} {pos}/{len} samples {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let options = StreamOptions {
+        realtime: args.realtime,
+        ..StreamOptions::default()
+    };
+    let record = replay::replay(&mut session, &config, &samples, &options, &mut |n| {
+        bar.set_position(n);
+    })
+    .with_context(|| format!("streaming {} to {}", args.input.display(), args.port))?;
+    bar.finish_and_clear();
+    let diff = replay::max_abs_diff_vs_in_process::<DEFAULT_GROUPS, DEFAULT_VARIABLES>(
+        &config, &samples, &record,
+    )?;
+    let summary = replay::summarize(&record, session.counters().crc_errors, diff);
+    drop(session);
+    if let Some(handle) = device {
+        handle.stop();
+    }
+    if let Some(out) = &args.out {
+        replay::write_csv(out, &samples, &record)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("{summary}");
+        if let Some(out) = &args.out {
+            println!("-> {}", out.display());
+        }
+    }
+    Ok(())
 }
 
 /// The arguments of `genu contact`.
@@ -239,6 +364,47 @@ fn run_fit(csv: &Path, out: &Path, json: bool) -> anyhow::Result<()> {
     } else {
         print!("{report}");
         println!("-> {}", out.display());
+    }
+    Ok(())
+}
+
+/// `genu bench-qp`: the summary on stdout, notes on stderr, a spinner while it runs.
+fn run_bench_qp(input: &Path, config: &Path, repetitions: usize, json: bool) -> anyhow::Result<()> {
+    let bar = indicatif::ProgressBar::new(3 * repetitions as u64).with_style(
+        indicatif::ProgressStyle::with_template("bench-qp {bar:40} {pos}/{len} passes {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let (summary, notes, seq) =
+        genu_host::bench_qp::run_files(input, config, repetitions, |label| {
+            bar.set_message(label.to_owned());
+            bar.inc(1);
+        })
+        .with_context(|| format!("bench-qp on {}", input.display()))?;
+    bar.finish_and_clear();
+    if seq.rejected > 0 {
+        eprintln!(
+            "genu: {} sample(s) of {} rejected by the estimator and left out",
+            seq.rejected,
+            input.display()
+        );
+    }
+    let unsolved = [
+        ("core f32", notes.core_f32_unsolved),
+        ("core f64", notes.core_f64_unsolved),
+        ("clarabel", notes.clarabel_unsolved),
+    ];
+    for (who, count) in unsolved {
+        if count > 0 {
+            eprintln!(
+                "genu: {who} did not solve {count} of {} QPs",
+                summary.samples
+            );
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("{summary}");
     }
     Ok(())
 }
