@@ -13,6 +13,9 @@
 //!   generalised mass matrix `G` and the generalised weight vector `P`.
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
+//! - [`joint`]: kinematic constraints between segments (spherical hip, universal ankle, the
+//!   knee's contact-point superimposition and sphere-on-plane mechanism), with Jacobians and
+//!   Hessian terms.
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //!
@@ -34,6 +37,7 @@
 
 pub mod inertia;
 pub mod interpolation;
+pub mod joint;
 pub mod joint_centre;
 pub mod reference;
 pub mod segment;
