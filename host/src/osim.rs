@@ -7,6 +7,8 @@
 //!   (max isometric force, optimal fibre length, tendon slack length, pennation, [`PathPoint`]s).
 //! - [`Function`] and [`Spline`]: the functions of coordinates that transform axes and moving
 //!   path points use, with OpenSim's spline evaluation.
+//! - [`markers`]: marker sets (model markers in body frames); [`kinematics`]: body frames in
+//!   the ground at given (or default) coordinate values.
 //! - [`OsimError`]: every failure names the file, and the line where there is one.
 //!
 //! # What is read
@@ -29,6 +31,8 @@ mod fields;
 mod frame;
 mod function;
 mod joint;
+pub mod kinematics;
+pub mod markers;
 mod muscle;
 mod xml;
 
