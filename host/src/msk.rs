@@ -16,6 +16,8 @@
 //! - [`joint`]: kinematic constraints between segments (spherical hip, universal ankle, the
 //!   knee's contact-point superimposition and sphere-on-plane mechanism), with Jacobians and
 //!   Hessian terms.
+//! - [`model`]: the one-leg multibody model (pelvis, thigh, shank, foot) built from a
+//!   reference pose: `Φ = [Φ_k; Φ_r]`, `K`, marker residuals.
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //!
@@ -39,6 +41,7 @@ pub mod inertia;
 pub mod interpolation;
 pub mod joint;
 pub mod joint_centre;
+pub mod model;
 pub mod reference;
 pub mod segment;
 

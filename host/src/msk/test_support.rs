@@ -96,3 +96,91 @@ pub(crate) fn fd_jacobian<const M: usize>(
     }
     jac
 }
+
+/// A standing synthetic leg (lab X anterior, Y up, Z to the right; metres) as a reference pose,
+/// with 5 pelvis, 3 thigh, 3 shank and 4 foot markers. A left leg is the mirror image through
+/// the sagittal plane, `w` kept pointing to the right (genu's SCS).
+pub(crate) fn synthetic_reference(
+    side: super::joint_centre::Side,
+) -> super::reference::ReferencePose {
+    use super::joint_centre::Side;
+    use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
+    let m = |p: [f64; 3]| match side {
+        Side::Right => Vector3::new(p[0], p[1], p[2]),
+        Side::Left => Vector3::new(p[0], p[1], -p[2]),
+    };
+    let prefix = match side {
+        Side::Right => "R",
+        Side::Left => "L",
+    };
+    let z = Vector3::z();
+    let hip = m([-0.07, 0.92, 0.08]);
+    let knee = m([-0.06, 0.52, 0.09]);
+    let ankle = m([-0.07, 0.10, 0.09]);
+    let toe = m([0.12, 0.03, 0.10]);
+    let perp = |p: Vector3<f64>, d: Vector3<f64>| (p - d).cross(&z).normalize();
+    let markers = |list: &[(&str, [f64; 3])]| {
+        list.iter()
+            .map(|(l, p)| (format!("{prefix}{l}"), m(*p)))
+            .collect::<Vec<_>>()
+    };
+    let mut pelvis_markers = markers(&[("Asis", [0.0, 1.0, 0.12]), ("Psis", [-0.16, 1.03, 0.05])]);
+    let other = match side {
+        Side::Right => "L",
+        Side::Left => "R",
+    };
+    pelvis_markers.push((format!("{other}Asis"), m([0.0, 1.0, -0.12])));
+    pelvis_markers.push((format!("{other}Psis"), m([-0.16, 1.03, -0.05])));
+    pelvis_markers.push(("Sacral".into(), m([-0.18, 1.02, 0.0])));
+    ReferencePose {
+        side,
+        segments: vec![
+            SegmentGeometry {
+                kind: SegmentKind::Pelvis,
+                proximal_m: m([0.0, 1.0, 0.0]),
+                distal_m: hip,
+                u: Vector3::x(),
+                w: z,
+                markers: pelvis_markers,
+            },
+            SegmentGeometry {
+                kind: SegmentKind::Thigh,
+                proximal_m: hip,
+                distal_m: knee,
+                u: perp(hip, knee),
+                w: z,
+                markers: markers(&[
+                    ("ThighSuperior", [-0.02, 0.80, 0.15]),
+                    ("ThighInferior", [-0.01, 0.62, 0.14]),
+                    ("ThighLateral", [-0.07, 0.70, 0.16]),
+                ]),
+            },
+            SegmentGeometry {
+                kind: SegmentKind::Shank,
+                proximal_m: knee,
+                distal_m: ankle,
+                u: perp(knee, ankle),
+                w: z,
+                markers: markers(&[
+                    ("ShankSuperior", [0.01, 0.40, 0.13]),
+                    ("ShankInferior", [0.0, 0.25, 0.12]),
+                    ("ShankLateral", [-0.06, 0.32, 0.14]),
+                ]),
+            },
+            SegmentGeometry {
+                kind: SegmentKind::Foot,
+                proximal_m: ankle,
+                distal_m: toe,
+                u: Vector3::x(),
+                w: z,
+                markers: markers(&[
+                    ("Heel", [-0.12, 0.05, 0.09]),
+                    ("Toe", [0.14, 0.03, 0.10]),
+                    ("MidfootLateral", [0.03, 0.05, 0.14]),
+                    ("MidfootMedial", [0.03, 0.06, 0.05]),
+                ]),
+            },
+        ],
+        source: "synthetic standing leg".into(),
+    }
+}
