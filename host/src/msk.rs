@@ -20,6 +20,7 @@
 //!   reference pose: `Φ = [Φ_k; Φ_r]`, `K`, marker residuals.
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
+//! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set.
 //!
 //! Methods work on one segment; the free functions of the same name work on a whole model.
 //!
@@ -37,6 +38,7 @@
 //!   `n1` and `n3` are in metres and `n2` is a fraction of `v` (dimensionless).
 //! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
 
+pub mod from_osim;
 pub mod inertia;
 pub mod interpolation;
 pub mod joint;
