@@ -8,7 +8,8 @@
 //! - [`Function`] and [`Spline`]: the functions of coordinates that transform axes and moving
 //!   path points use, with OpenSim's spline evaluation.
 //! - [`markers`]: marker sets (model markers in body frames); [`kinematics`]: body frames in
-//!   the ground at given (or default) coordinate values.
+//!   the ground at given (or default) coordinate values; [`scale`]: ScaleTool-style scaling to a
+//!   subject.
 //! - [`OsimError`]: every failure names the file, and the line where there is one.
 //!
 //! # What is read
@@ -33,6 +34,7 @@ mod function;
 mod joint;
 pub mod kinematics;
 pub mod markers;
+pub mod scale;
 mod muscle;
 mod xml;
 
