@@ -18,6 +18,8 @@
 //!   Hessian terms.
 //! - [`model`]: the one-leg multibody model (pelvis, thigh, shank, foot) built from a
 //!   reference pose: `Φ = [Φ_k; Φ_r]`, `K`, marker residuals.
+//! - [`mko`]: multibody kinematic optimisation, frame by frame (Newton on the KKT system, with
+//!   the contact points iterated on flexion).
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set.
@@ -43,6 +45,7 @@ pub mod inertia;
 pub mod interpolation;
 pub mod joint;
 pub mod joint_centre;
+pub mod mko;
 pub mod model;
 pub mod reference;
 pub mod segment;

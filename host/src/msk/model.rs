@@ -513,8 +513,8 @@ impl Model {
                 let pose: Isometry3<f64> = rigid_fit(&local, &global)?;
                 Some(Q::new(
                     pose.rotation * q_ref.u(),
-                    pose * q_ref.r_p_m(),
-                    pose * q_ref.r_d_m(),
+                    (pose * Point3::from(q_ref.r_p_m())).coords,
+                    (pose * Point3::from(q_ref.r_d_m())).coords,
                     pose.rotation * q_ref.w(),
                 ))
             })

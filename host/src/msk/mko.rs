@@ -1,0 +1,489 @@
+//! Multibody kinematic optimisation (MKO; Duprey, Chèze & Dumas 2010): per frame, the model
+//! coordinates closest to the markers that satisfy every joint and rigid-body constraint.
+//!
+//! # Problem and Newton step (methods.md §3.4)
+//! `min_Q ½ Φ_mᵀΦ_m` subject to `Φ(Q) = 0`, with `Φ_m = N_M Q − r_M` over the visible markers.
+//! The Lagrangian `ℒ = ½ Φ_mᵀΦ_m + λᵀΦ` is stationary where
+//! `F(Q, λ) = [K_mᵀΦ_m + Kᵀλ ; Φ] = 0`; Newton on `F`:
+//! ```text
+//! | K_mᵀK_m + ∂(Kᵀλ)/∂Q   Kᵀ | |ΔQ|     | K_mᵀΦ_m + Kᵀλ |
+//! | K                     0  | |Δλ| = − | Φ             |
+//! ```
+//! `Φ_m` is linear, so this is Newton's method on the KKT system (the Gauss–Newton matrix of the
+//! markers is exact). A frame has converged when `max |Φ| ≤` [`MkoOptions::constraint_tolerance`]
+//! and `max |K_mᵀΦ_m + Kᵀλ| ≤` [`MkoOptions::stationarity_tolerance`].
+//!
+//! # Frames, warm start and contact points
+//! Each frame starts from the previous frame's solution (`Q` and `λ`); the first frame, and any
+//! frame after one that was not solved, starts from the rigid fits of each segment's markers
+//! ([`Model::initial_segment_q`]) with `λ = 0`. For the contact-point knee the points depend on
+//! flexion: they are evaluated at the flexion of the starting `Q`, held fixed during the Newton
+//! iterations (no `∂c/∂θ` terms), then re-evaluated at the solution's flexion and the frame
+//! re-solved, until the flexion changes by less than [`MkoOptions::flexion_tolerance_rad`]. The
+//! reported constraint residual is evaluated with the points at the final flexion.
+//!
+//! # Missing markers
+//! A frame with missing markers is solved with the others when the markers and the constraints
+//! still determine every coordinate (`[K_m; K]` has full column rank at the starting `Q`);
+//! otherwise it is [`FrameStatus::Underdetermined`] and its outputs are `NaN`. A model marker that
+//! the trial does not have, or never sees, is an error naming the markers.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::model::{ConstraintSet, Model, ModelError};
+use super::segment;
+use crate::trial::Markers;
+
+/// Solver settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MkoOptions {
+    /// Largest constraint residual accepted (m for positions; dimensionless rows are of the
+    /// same order for unit vectors).
+    pub constraint_tolerance: f64,
+    /// Largest KKT stationarity residual `|K_mᵀΦ_m + Kᵀλ|∞` accepted (m).
+    pub stationarity_tolerance: f64,
+    /// Newton iterations per solve.
+    pub max_iterations: usize,
+    /// The contact points' outer iteration stops when the flexion changes by less (rad).
+    pub flexion_tolerance_rad: f64,
+    /// Outer iterations on the contact points per frame.
+    pub max_flexion_iterations: usize,
+}
+
+impl Default for MkoOptions {
+    /// `1e-10`, `1e-9` m, 30 Newton iterations, `1e-11` rad, 30 outer iterations.
+    fn default() -> Self {
+        Self {
+            constraint_tolerance: 1e-10,
+            stationarity_tolerance: 1e-9,
+            max_iterations: 30,
+            flexion_tolerance_rad: 1e-11,
+            max_flexion_iterations: 30,
+        }
+    }
+}
+
+/// The outcome of one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameStatus {
+    /// Constraints and stationarity within tolerance, flexion converged.
+    Converged,
+    /// Newton reached its iteration cap (the last iterate is kept).
+    NotConverged,
+    /// The contact-point flexion iteration reached its cap (the last solution is kept).
+    FlexionNotConverged,
+    /// Too few markers visible to determine the coordinates: not solved.
+    Underdetermined,
+    /// The KKT matrix could not be factorised: not solved.
+    Singular,
+}
+
+impl FrameStatus {
+    /// Whether the frame has coordinates (everything but underdetermined and singular).
+    pub fn is_solved(&self) -> bool {
+        matches!(
+            self,
+            FrameStatus::Converged | FrameStatus::NotConverged | FrameStatus::FlexionNotConverged
+        )
+    }
+
+    /// The status word used in the CSV outputs.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FrameStatus::Converged => "converged",
+            FrameStatus::NotConverged => "not_converged",
+            FrameStatus::FlexionNotConverged => "flexion_not_converged",
+            FrameStatus::Underdetermined => "underdetermined",
+            FrameStatus::Singular => "singular",
+        }
+    }
+}
+
+/// Why a trial could not be solved at all.
+#[derive(Debug, thiserror::Error)]
+pub enum MkoError {
+    /// Model markers the trial does not have.
+    #[error("the trial has no marker(s) {}; it has {}", missing.join(", "), available.join(", "))]
+    MissingMarkers {
+        /// The model's labels absent from the trial.
+        missing: Vec<String>,
+        /// The trial's labels.
+        available: Vec<String>,
+    },
+    /// Model markers that are never visible in the trial.
+    #[error("marker(s) {} are missing in every frame of the trial", .0.join(", "))]
+    NeverSeen(Vec<String>),
+    /// The model could not be evaluated.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+/// One solved frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameSolution {
+    /// Coordinates (`NaN` when not solved).
+    pub q: DVector<f64>,
+    /// Constraint multipliers, rows of [`Model::phi`] (`NaN` when not solved).
+    pub lambda: DVector<f64>,
+    /// Outcome.
+    pub status: FrameStatus,
+    /// `max |Φ|` with the contact points at the final flexion.
+    pub constraint_residual: f64,
+    /// Newton iterations, summed over the outer iterations.
+    pub iterations: usize,
+    /// Outer (contact-point) iterations.
+    pub flexion_iterations: usize,
+    /// Knee flexion of the solution (rad, positive in flexion).
+    pub knee_flexion_rad: f64,
+}
+
+/// The MKO of a whole trial, frame by frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Kinematics {
+    /// The model's marker labels, the column order of `marker_residual_m`.
+    pub marker_names: Vec<String>,
+    /// Per frame.
+    pub frames: Vec<FrameSolution>,
+    /// Per frame and marker, `|N_M Q − r_M|` (m); `NaN` when missing or not solved.
+    pub marker_residual_m: Vec<Vec<f64>>,
+}
+
+impl Kinematics {
+    /// Number of frames solved ([`FrameStatus::is_solved`]).
+    pub fn frames_solved(&self) -> usize {
+        self.frames.iter().filter(|f| f.status.is_solved()).count()
+    }
+
+    /// Largest constraint residual over solved frames.
+    pub fn max_constraint_residual(&self) -> f64 {
+        self.frames
+            .iter()
+            .filter(|f| f.status.is_solved())
+            .fold(0.0, |m, f| m.max(f.constraint_residual))
+    }
+
+    /// The RMS marker residual of each frame over its visible markers (m; `NaN` if none).
+    pub fn marker_rms_m(&self) -> Vec<f64> {
+        self.marker_residual_m
+            .iter()
+            .map(|r| rms(r.iter().copied()))
+            .collect()
+    }
+
+    /// The RMS marker residual over all frames of the markers whose index passes `select` (m).
+    pub fn marker_rms_over(&self, select: impl Fn(usize) -> bool) -> f64 {
+        rms(self.marker_residual_m.iter().flat_map(|r| {
+            r.iter()
+                .enumerate()
+                .filter(|(i, _)| select(*i))
+                .map(|(_, e)| *e)
+        }))
+    }
+}
+
+/// RMS of the finite values (`NaN` when there are none).
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values
+        .filter(|e| e.is_finite())
+        .fold((0.0, 0usize), |(s, n), e| (s + e * e, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// The model's markers in the trial: for each model marker, its index among the trial's labels.
+pub fn marker_map(model: &Model, markers: &Markers) -> Result<Vec<usize>, MkoError> {
+    let mut map = Vec::new();
+    let mut missing = Vec::new();
+    for name in model.marker_names() {
+        match markers.index_of(name) {
+            Some(i) => map.push(i),
+            None => missing.push(name.to_string()),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(MkoError::MissingMarkers {
+            missing,
+            available: markers.labels.clone(),
+        });
+    }
+    let never: Vec<String> = model
+        .marker_names()
+        .iter()
+        .zip(&map)
+        .filter(|(_, i)| (0..markers.frame_count).all(|f| markers.get(f, **i).is_none()))
+        .map(|(n, _)| n.to_string())
+        .collect();
+    if !never.is_empty() {
+        return Err(MkoError::NeverSeen(never));
+    }
+    Ok(map)
+}
+
+/// Solves every frame of `markers` (module docs). Errors only for a marker set that does not
+/// fit the model; per-frame problems are in each frame's status. `progress` is called after
+/// each frame with the number of frames done.
+pub fn solve_trial(
+    model: &Model,
+    markers: &Markers,
+    options: &MkoOptions,
+    mut progress: impl FnMut(usize),
+) -> Result<Kinematics, MkoError> {
+    let map = marker_map(model, markers)?;
+    let mut frames = Vec::with_capacity(markers.frame_count);
+    let mut residuals = Vec::with_capacity(markers.frame_count);
+    let mut previous: Option<(DVector<f64>, DVector<f64>)> = None;
+    for f in 0..markers.frame_count {
+        let positions: Vec<Option<Vector3<f64>>> = map
+            .iter()
+            .map(|&i| markers.get(f, i).map(Vector3::from))
+            .collect();
+        let solution = solve_frame(model, &positions, previous.as_ref(), options)?;
+        residuals.push(marker_residuals(model, &solution, &positions)?);
+        previous = solution
+            .status
+            .is_solved()
+            .then(|| (solution.q.clone(), solution.lambda.clone()));
+        frames.push(solution);
+        progress(f + 1);
+    }
+    Ok(Kinematics {
+        marker_names: model.marker_names().iter().map(|s| s.to_string()).collect(),
+        frames,
+        marker_residual_m: residuals,
+    })
+}
+
+fn marker_residuals(
+    model: &Model,
+    solution: &FrameSolution,
+    positions: &[Option<Vector3<f64>>],
+) -> Result<Vec<f64>, MkoError> {
+    if !solution.status.is_solved() {
+        return Ok(vec![f64::NAN; positions.len()]);
+    }
+    let (phi_m, _) = model.marker_phi(&solution.q, positions)?;
+    Ok(positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if p.is_some() {
+                phi_m.fixed_rows::<3>(3 * i).norm()
+            } else {
+                f64::NAN
+            }
+        })
+        .collect())
+}
+
+/// Solves one frame from `start` (a previous solution's `Q` and `λ`), or from the markers' rigid
+/// fits when `start` is `None` (module docs). `positions_m` are in model marker order.
+pub fn solve_frame(
+    model: &Model,
+    positions_m: &[Option<Vector3<f64>>],
+    start: Option<&(DVector<f64>, DVector<f64>)>,
+    options: &MkoOptions,
+) -> Result<FrameSolution, MkoError> {
+    let n = model.coordinate_count();
+    let rows = super::model::CONSTRAINT_ROWS;
+    let unsolved = |status| FrameSolution {
+        q: DVector::from_element(n, f64::NAN),
+        lambda: DVector::from_element(rows, f64::NAN),
+        status,
+        constraint_residual: f64::NAN,
+        iterations: 0,
+        flexion_iterations: 0,
+        knee_flexion_rad: f64::NAN,
+    };
+    let (mut q, mut lambda) = match start {
+        Some((q, l)) => (q.clone(), l.clone()),
+        None => {
+            let segments = model.initial_segment_q(positions_m);
+            if segments.iter().any(Option::is_none) {
+                return Ok(unsolved(FrameStatus::Underdetermined));
+            }
+            (
+                segment::stack(&segments.into_iter().flatten().collect::<Vec<_>>()),
+                DVector::zeros(rows),
+            )
+        }
+    };
+    let (_, k_m) = model.marker_phi(&q, positions_m)?;
+    if positions_m.iter().any(Option::is_none) && !determined(model, &q, &k_m)? {
+        return Ok(unsolved(FrameStatus::Underdetermined));
+    }
+    let k_m_t_k_m = k_m.transpose() * &k_m;
+    let mut theta = model.knee_flexion_rad(&q)?;
+    if start.is_none() {
+        // Far from the constraints Newton on the KKT system can diverge; the minimum-norm
+        // Gauss–Newton projection onto Φ = 0 is robust and gives it a feasible start.
+        project(&model.constraints(theta), &mut q, options)?;
+        theta = model.knee_flexion_rad(&q)?;
+    }
+    let mut iterations = 0;
+    let outer_cap = if model.knee_depends_on_flexion() {
+        options.max_flexion_iterations.max(1)
+    } else {
+        1
+    };
+    for outer in 1..=outer_cap {
+        let cs = model.constraints(theta);
+        let newton = newton(
+            &cs,
+            model,
+            positions_m,
+            &k_m,
+            &k_m_t_k_m,
+            &mut q,
+            &mut lambda,
+            options,
+        )?;
+        iterations += newton.iterations;
+        if newton.singular {
+            return Ok(FrameSolution {
+                iterations,
+                ..unsolved(FrameStatus::Singular)
+            });
+        }
+        let new_theta = model.knee_flexion_rad(&q)?;
+        let stable = (new_theta - theta).abs() <= options.flexion_tolerance_rad
+            || !model.knee_depends_on_flexion();
+        theta = new_theta;
+        if stable || outer == outer_cap {
+            let residual = model.phi(&q, theta)?.amax();
+            let status = if !newton.converged {
+                FrameStatus::NotConverged
+            } else if !stable {
+                FrameStatus::FlexionNotConverged
+            } else {
+                FrameStatus::Converged
+            };
+            return Ok(FrameSolution {
+                q,
+                lambda,
+                status,
+                constraint_residual: residual,
+                iterations,
+                flexion_iterations: outer,
+                knee_flexion_rad: theta,
+            });
+        }
+    }
+    // The loop always returns at outer == outer_cap (≥ 1).
+    Ok(unsolved(FrameStatus::NotConverged))
+}
+
+/// Whether the visible markers and the constraints determine every coordinate: `[K_m; K]` has
+/// full column rank (columns scaled to unit norm so units do not matter).
+fn determined(model: &Model, q: &DVector<f64>, k_m: &DMatrix<f64>) -> Result<bool, MkoError> {
+    let theta = model.knee_flexion_rad(q)?;
+    let k = model.jacobian(q, theta)?;
+    let mut a = DMatrix::zeros(k_m.nrows() + k.nrows(), q.len());
+    a.rows_mut(0, k_m.nrows()).copy_from(k_m);
+    a.rows_mut(k_m.nrows(), k.nrows()).copy_from(&k);
+    for mut c in a.column_iter_mut() {
+        let norm = c.norm();
+        if norm > 0.0 {
+            c /= norm;
+        }
+    }
+    let sv = a.singular_values();
+    Ok(sv.min() > 1e-8 * sv.max())
+}
+
+/// Minimum-norm Gauss–Newton steps `ΔQ = −Kᵀ(KKᵀ)⁻¹Φ` towards `Φ(Q) = 0` (at most
+/// `max_iterations`; stops early at the constraint tolerance or a singular `KKᵀ`).
+fn project(
+    cs: &ConstraintSet<'_>,
+    q: &mut DVector<f64>,
+    options: &MkoOptions,
+) -> Result<(), MkoError> {
+    for _ in 0..options.max_iterations {
+        let phi = cs.phi(q).map_err(ModelError::from)?;
+        if phi.amax() <= options.constraint_tolerance {
+            break;
+        }
+        let k = cs.jacobian(q).map_err(ModelError::from)?;
+        let Some(y) = (&k * k.transpose()).lu().solve(&phi) else {
+            break;
+        };
+        *q -= k.transpose() * y;
+    }
+    Ok(())
+}
+
+struct Newton {
+    iterations: usize,
+    converged: bool,
+    singular: bool,
+}
+
+/// Newton on the KKT system with the constraints `cs` (module docs), updating `q` and `lambda`.
+#[allow(clippy::too_many_arguments)]
+fn newton(
+    cs: &ConstraintSet<'_>,
+    model: &Model,
+    positions_m: &[Option<Vector3<f64>>],
+    k_m: &DMatrix<f64>,
+    k_m_t_k_m: &DMatrix<f64>,
+    q: &mut DVector<f64>,
+    lambda: &mut DVector<f64>,
+    options: &MkoOptions,
+) -> Result<Newton, MkoError> {
+    let n = q.len();
+    let m = lambda.len();
+    let mut kkt = DMatrix::zeros(n + m, n + m);
+    let mut rhs = DVector::zeros(n + m);
+    for it in 0..=options.max_iterations {
+        let phi = cs.phi(q).map_err(ModelError::from)?;
+        let k = cs.jacobian(q).map_err(ModelError::from)?;
+        let (phi_m, _) = model.marker_phi(q, positions_m)?;
+        let gradient = k_m.transpose() * &phi_m + k.transpose() * &*lambda;
+        if phi.amax() <= options.constraint_tolerance
+            && gradient.amax() <= options.stationarity_tolerance
+        {
+            return Ok(Newton {
+                iterations: it,
+                converged: true,
+                singular: false,
+            });
+        }
+        if it == options.max_iterations {
+            break;
+        }
+        let h = cs.hessian_sum(lambda).map_err(ModelError::from)?;
+        kkt.view_mut((0, 0), (n, n)).copy_from(&(k_m_t_k_m + h));
+        kkt.view_mut((0, n), (n, m)).copy_from(&k.transpose());
+        kkt.view_mut((n, 0), (m, n)).copy_from(&k);
+        kkt.view_mut((n, n), (m, m)).fill(0.0);
+        rhs.rows_mut(0, n).copy_from(&(-gradient));
+        rhs.rows_mut(n, m).copy_from(&(-phi));
+        let Some(step) = kkt.clone().lu().solve(&rhs) else {
+            return Ok(Newton {
+                iterations: it,
+                converged: false,
+                singular: true,
+            });
+        };
+        if !step.iter().all(|x| x.is_finite()) {
+            return Ok(Newton {
+                iterations: it,
+                converged: false,
+                singular: true,
+            });
+        }
+        *q += step.rows(0, n);
+        *lambda += step.rows(n, m);
+    }
+    Ok(Newton {
+        iterations: options.max_iterations,
+        converged: false,
+        singular: false,
+    })
+}
+
+#[cfg(test)]
+mod tests;
