@@ -20,6 +20,7 @@
 //!   reference pose: `Φ = [Φ_k; Φ_r]`, `K`, marker residuals.
 //! - [`mko`]: multibody kinematic optimisation, frame by frame (Newton on the KKT system, with
 //!   the contact points iterated on flexion).
+//! - [`angles`]: hip, knee and ankle angles (Z-X-Y) of a solved configuration.
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set.
@@ -40,6 +41,7 @@
 //!   `n1` and `n3` are in metres and `n2` is a fraction of `v` (dimensionless).
 //! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
 
+pub mod angles;
 pub mod from_osim;
 pub mod inertia;
 pub mod interpolation;

@@ -137,7 +137,8 @@ pub(crate) fn synthetic_reference(
         segments: vec![
             SegmentGeometry {
                 kind: SegmentKind::Pelvis,
-                proximal_m: m([0.0, 1.0, 0.0]),
+                // Above the hip centre, so that v is along the pelvis's superior axis.
+                proximal_m: m([-0.07, 1.0, 0.08]),
                 distal_m: hip,
                 u: Vector3::x(),
                 w: z,
