@@ -21,9 +21,11 @@
 //! - [`mko`]: multibody kinematic optimisation, frame by frame (Newton on the KKT system, with
 //!   the contact points iterated on flexion).
 //! - [`angles`]: hip, knee and ankle angles (Z-X-Y) of a solved configuration.
+//! - [`from_markers`]: path (a), a leg's reference pose from a movement trial's markers alone.
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
-//! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set.
+//! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set;
+//!   [`marker_placement`]: its markers moved to a static trial (OpenSim's MarkerPlacer).
 //!
 //! Methods work on one segment; the free functions of the same name work on a whole model.
 //!
@@ -42,11 +44,13 @@
 //! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
 
 pub mod angles;
+pub mod from_markers;
 pub mod from_osim;
 pub mod inertia;
 pub mod interpolation;
 pub mod joint;
 pub mod joint_centre;
+pub mod marker_placement;
 pub mod mko;
 pub mod model;
 pub mod reference;

@@ -486,4 +486,4 @@ fn newton(
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -30,6 +30,16 @@ fn about(centre: Vector3<f64>, angle_rad: f64) -> Isometry3<f64> {
 /// A walking-like motion of the model (pelvis translating and turning, hip, knee 0–60° and
 /// ankle flexing), projected onto the constraints: `frames` coordinates.
 pub(crate) fn synthetic_motion(model: &Model, frames: usize) -> Vec<DVector<f64>> {
+    hinge_motion(model, frames)
+        .iter()
+        .map(|q| project(model, q))
+        .collect()
+}
+
+/// The same motion before projection: rigid rotations about the lab Z axis through the
+/// reference hip, knee and ankle centres (hinges), which the contact-point knee does not quite
+/// satisfy.
+pub(crate) fn hinge_motion(model: &Model, frames: usize) -> Vec<DVector<f64>> {
     let q_ref = model.reference_q();
     let seg = |i| Q::of_model(&q_ref, i).unwrap();
     let (hip, knee, ankle) = (seg(1).r_p_m(), seg(2).r_p_m(), seg(3).r_p_m());
@@ -50,7 +60,7 @@ pub(crate) fn synthetic_motion(model: &Model, frames: usize) -> Vec<DVector<f64>
             moved(&seg(2), &shank),
             moved(&seg(3), &foot),
         ]);
-        out.push(project(model, &q));
+        out.push(q);
     }
     out
 }
