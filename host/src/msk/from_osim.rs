@@ -33,9 +33,11 @@
 //!   foot, `u = v × w` would point upwards; its `u` is instead the talus body's X axis (anterior)
 //!   made perpendicular to the ankle axis.
 //! - **Markers** of a segment: those on its main body (pelvis, femur, tibia, talus) and on the
-//!   bodies hanging from it that are not on the next segment (the patella is on the thigh,
-//!   calcaneus and toes on the foot). The pelvis takes only the pelvis body's markers; markers on
-//!   the ground, the trunk, the arms and the other leg are left out. Their labels are the marker
+//!   bodies fixed to it (joints without free coordinates) that are not on the next segment; the
+//!   foot also takes the bodies that move on the talus (calcaneus, toes), since genu's foot is one
+//!   rigid body. The patella, which moves on the femur with the knee (DM's `pf_r`), is left out,
+//!   as are the pelvis's other bodies and the markers on the ground, the trunk, the arms and
+//!   the other leg. Their labels are the marker
 //!   names: rename them to the trial's first ([`crate::osim::markers::MarkerSet::matched_to`]).
 
 use nalgebra::Vector3;
@@ -309,21 +311,20 @@ fn segment_of(model: &Model, leg: &LegBodies, body: &str) -> Option<SegmentKind>
         (leg.talus.as_str(), SegmentKind::Foot),
     ];
     let mut b = body.to_string();
+    // Whether a joint on the way up has a free coordinate (the body moves on the segment).
+    let mut moves = false;
     // At most one step per joint: a chain longer than that is a loop.
     for _ in 0..=model.joints.len() {
         if let Some((_, kind)) = mains.iter().find(|(m, _)| *m == b) {
-            return Some(*kind);
+            // The foot is rigid in genu's model: calcaneus and toes belong to it anyway.
+            return (!moves || *kind == SegmentKind::Foot).then_some(*kind);
         }
         if b == leg.pelvis {
             return None;
         }
-        b = model
-            .joints
-            .iter()
-            .find(|j| j.child.body == b)?
-            .parent
-            .body
-            .clone();
+        let joint = model.joints.iter().find(|j| j.child.body == b)?;
+        moves |= joint.coordinates.iter().any(|c| !c.locked);
+        b = joint.parent.body.clone();
     }
     None
 }

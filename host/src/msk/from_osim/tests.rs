@@ -195,16 +195,16 @@ fn a_moved_pelvis_moves_the_reference_pose_rigidly() {
 }
 
 #[test]
-fn dm_right_leg_with_its_knee_translations_and_patella_marker() {
+fn dm_right_leg_with_its_knee_translations_without_the_patella_marker() {
     let path = data_or_skip!(DM);
     let model = osim::read(&path).unwrap();
     let markers = read_marker_set(data_or_skip!(DM_MARKERS)).unwrap();
     let pose = from_osim(&model, &markers, Side::Right).unwrap();
     check_geometry(&pose);
     let [_, thigh, shank, foot] = [0, 1, 2, 3].map(|i| &pose.segments[i]);
-    // Thigh markers: femur_r's 6 and patella_r's one (the patella hangs from the femur).
-    assert_eq!(thigh.markers.len(), 7);
-    assert!(thigh.markers.iter().any(|(n, _)| n == "R.Patella"));
+    // Thigh markers: femur_r's 6, not patella_r's (the patella moves on the femur, pf_r).
+    assert_eq!(thigh.markers.len(), 6);
+    assert!(!thigh.markers.iter().any(|(n, _)| n == "R.Patella"));
     assert_eq!(shank.markers.len(), 5);
     assert_eq!(foot.markers.len(), 8);
     // The knee centre is the tibia origin: femoral knee frame + the knee's default translations
