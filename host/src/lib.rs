@@ -47,6 +47,7 @@ pub mod plot;
 pub mod pose;
 pub mod qp_reference;
 pub mod spp;
+pub mod stance;
 pub mod stl;
 pub mod sto;
 #[cfg(test)]
@@ -54,3 +55,5 @@ mod test_rng;
 pub mod trajectory;
 pub mod trc;
 pub mod trial;
+//! - [`stance`]: the stance phase and force plate of a leg, from the centre of pressure and the
+//!   foot markers.

@@ -6,6 +6,9 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
+#[path = "genu/kinematics.rs"]
+mod kinematics;
+
 use genu_host::contact::{self, ContactConfig, ContactModel, table};
 use genu_host::mesh::LengthUnit;
 use genu_host::{compare, inspect, plot, pose, stl, trajectory};
@@ -56,6 +59,9 @@ enum Command {
         #[arg(long, value_name = "CSV")]
         out: Option<PathBuf>,
     },
+    /// Multibody kinematic optimisation of a C3D trial's leg (markers alone, path (a)): joint
+    /// angles, residuals and segment poses as CSV and .mot.
+    Kinematics(kinematics::KinematicsArgs),
 }
 
 fn main() -> ExitCode {
@@ -93,6 +99,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Contact(args) => run_contact(&args),
+        Command::Kinematics(args) => kinematics::run(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
         Command::Compare { a, b, out } => {
             let comparison = compare::compare_files(&a, &b).context("cannot compare")?;

@@ -1,0 +1,279 @@
+//! `genu kinematics`: path (a) reference pose, multibody kinematic optimisation, joint angles,
+//! stance detection; CSV, .mot and JSON outputs (names fixed by issue 4).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use genu_core::contact::LCP;
+use genu_host::c3d::read_c3d;
+use genu_host::implant::read_implant_csv;
+use genu_host::msk::angles::leg_angles;
+use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
+use genu_host::msk::joint_centre::Side;
+use genu_host::msk::mko::{MkoOptions, solve_trial};
+use genu_host::msk::model::{KneeModel, Model};
+use genu_host::stance::detect_stance;
+use genu_host::sto::{Table, write_sto};
+use genu_host::trial::DEFAULT_COP_THRESHOLD_N;
+
+/// The knee joint of `genu kinematics`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KneeChoice {
+    /// Contact-point superimposition with the generic linear contact-point trajectory.
+    Lcp,
+    /// The Feikes 2003 sphere-on-plane mechanism.
+    Spp,
+    /// Contact-point superimposition with a personalised trajectory (`--trajectory`).
+    Pcp,
+}
+
+/// The leg.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SideChoice {
+    /// Right leg.
+    Right,
+    /// Left leg.
+    Left,
+}
+
+/// The arguments of `genu kinematics`.
+#[derive(Debug, clap::Args)]
+pub struct KinematicsArgs {
+    /// The C3D trial (Grand Challenge marker set).
+    trial: PathBuf,
+    /// The implant CSV of the same trial: compare knee flexion with its goniometer (`GON`).
+    #[arg(long, value_name = "CSV")]
+    implant_forces: Option<PathBuf>,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Output directory (created if needed). Default: the current directory.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The knee joint.
+    #[arg(long, value_enum, default_value = "lcp")]
+    knee: KneeChoice,
+    /// trajectory.toml for `--knee pcp`.
+    #[arg(long, value_name = "FILE")]
+    trajectory: Option<PathBuf>,
+    /// The leg.
+    #[arg(long, value_enum, default_value = "right")]
+    side: SideChoice,
+}
+
+fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
+    Ok(std::io::BufWriter::new(
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
+    ))
+}
+
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
+
+/// Runs `genu kinematics`.
+pub fn run(args: &KinematicsArgs) -> Result<()> {
+    let side = match args.side {
+        SideChoice::Right => Side::Right,
+        SideChoice::Left => Side::Left,
+    };
+    let knee = match (args.knee, &args.trajectory) {
+        (KneeChoice::Lcp, None) => KneeModel::ContactPoints(LCP),
+        (KneeChoice::Spp, None) => KneeModel::Spp,
+        (KneeChoice::Pcp, Some(path)) => {
+            let file = genu_host::trajectory::read_toml(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            KneeModel::ContactPoints(
+                file.trajectory()
+                    .with_context(|| path.display().to_string())?,
+            )
+        }
+        (KneeChoice::Pcp, None) => bail!("--knee pcp needs --trajectory FILE"),
+        (_, Some(_)) => bail!("--trajectory is only used with --knee pcp"),
+    };
+    let trial =
+        read_c3d(&args.trial).with_context(|| format!("cannot read {}", args.trial.display()))?;
+    let labels = MarkerLabels::grand_challenge(side);
+    let (pose, _) = reference_from_markers(&trial.markers, &labels, side)
+        .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
+    let model = Model::from_reference(&pose, knee).context("cannot build the model")?;
+
+    let total = trial.frame_count();
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(total as u64).with_style(
+            indicatif::ProgressStyle::with_template("kinematics {bar:40} {pos}/{len} frames {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        )
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let k = solve_trial(&model, &trial.markers, &MkoOptions::default(), |done| {
+        bar.set_position(done as u64)
+    })
+    .with_context(|| format!("{}: kinematics failed", args.trial.display()))?;
+    bar.finish_and_clear();
+
+    let nan3 = [f64::NAN; 3];
+    let angles: Vec<[[f64; 3]; 3]> =
+        k.frames
+            .iter()
+            .map(|f| match leg_angles(&model, &f.q) {
+                Ok(a) if f.status.is_solved() => [a.hip, a.knee, a.ankle]
+                    .map(|j| [j.flexion_deg, j.adduction_deg, j.rotation_deg]),
+                _ => [nan3; 3],
+            })
+            .collect();
+    let rms = k.marker_rms_m();
+    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let stem = args
+        .trial
+        .file_stem()
+        .map_or("trial".into(), |s| s.to_string_lossy().into_owned());
+
+    // The CSV of issue 4.
+    let csv_path = dir.join(format!("{stem}_kinematics.csv"));
+    let mut w = create(&csv_path)?;
+    writeln!(
+        w,
+        "time_s,knee_flexion_deg,knee_adduction_deg,knee_rotation_deg,hip_flexion_deg,ankle_flexion_deg,constraint_residual,marker_rms_mm,status"
+    )?;
+    for (f, frame) in k.frames.iter().enumerate() {
+        let [hip, knee, ankle] = angles[f];
+        writeln!(
+            w,
+            "{:.6},{:.4},{:.4},{:.4},{:.4},{:.4},{:e},{:.3},{}",
+            trial.frame_time_s(f),
+            knee[0],
+            knee[1],
+            knee[2],
+            hip[0],
+            ankle[0],
+            frame.constraint_residual,
+            rms[f] * 1e3,
+            frame.status.as_str()
+        )?;
+    }
+    w.flush()?;
+
+    // The .mot: OpenSim-style coordinates in degrees.
+    let names = [
+        "hip_flexion",
+        "hip_adduction",
+        "hip_rotation",
+        "knee_flexion",
+        "knee_adduction",
+        "knee_rotation",
+        "ankle_flexion",
+        "ankle_adduction",
+        "ankle_rotation",
+    ];
+    let suffix = if side == Side::Right { "_r" } else { "_l" };
+    let mut labels_mot = vec!["time".to_string()];
+    labels_mot.extend(names.iter().map(|n| format!("{n}{suffix}")));
+    let mut columns = vec![
+        (0..total)
+            .map(|f| trial.frame_time_s(f))
+            .collect::<Vec<_>>(),
+    ];
+    for j in 0..3 {
+        for a in 0..3 {
+            columns.push(angles.iter().map(|x| x[j][a]).collect());
+        }
+    }
+    let mut table = Table::new(format!("{stem} genu kinematics"), labels_mot, columns)?;
+    table.set_in_degrees(true);
+    write_sto(dir.join(format!("{stem}_kinematics.mot")), &table)?;
+
+    // Segment poses (SCS origin and quaternion, lab frame) and per-marker residuals.
+    let mut w = create(&dir.join(format!("{stem}_segments.csv")))?;
+    writeln!(w, "time_s,segment,x_m,y_m,z_m,qw,qx,qy,qz")?;
+    for (f, frame) in k.frames.iter().enumerate() {
+        for (s, name) in ["pelvis", "thigh", "shank", "foot"].iter().enumerate() {
+            if let Ok(p) = model.segment_frame(&frame.q, s) {
+                let (t, r) = (p.translation.vector, p.rotation);
+                writeln!(
+                    w,
+                    "{:.6},{name},{:.6},{:.6},{:.6},{:.8},{:.8},{:.8},{:.8}",
+                    trial.frame_time_s(f),
+                    t.x,
+                    t.y,
+                    t.z,
+                    r.w,
+                    r.i,
+                    r.j,
+                    r.k
+                )?;
+            }
+        }
+    }
+    w.flush()?;
+    let mut w = create(&dir.join(format!("{stem}_marker_residuals.csv")))?;
+    writeln!(
+        w,
+        "time_s,{}",
+        k.marker_names
+            .iter()
+            .map(|n| format!("{n}_mm"))
+            .collect::<Vec<_>>()
+            .join(",")
+    )?;
+    for (f, r) in k.marker_residual_m.iter().enumerate() {
+        let cells: Vec<String> = r.iter().map(|e| format!("{:.3}", e * 1e3)).collect();
+        writeln!(w, "{:.6},{}", trial.frame_time_s(f), cells.join(","))?;
+    }
+    w.flush()?;
+
+    let foot: Vec<String> = labels.foot.clone();
+    let foot: Vec<&str> = foot.iter().map(String::as_str).collect();
+    let stance = detect_stance(&trial, &foot, DEFAULT_COP_THRESHOLD_N);
+    let finite: Vec<f64> = rms.iter().copied().filter(|x| x.is_finite()).collect();
+    let mut summary = serde_json::json!({
+        "frames": total,
+        "frames_solved": k.frames_solved(),
+        "max_constraint_residual": k.max_constraint_residual(),
+        "marker_rms_mm_mean": finite.iter().sum::<f64>() / finite.len().max(1) as f64 * 1e3,
+        "stance_start_s": stance.map(|s| s.start_s),
+        "stance_end_s": stance.map(|s| s.end_s),
+    });
+    if let Some(path) = &args.implant_forces {
+        let implant =
+            read_implant_csv(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let (mut ours, mut gon) = (Vec::new(), Vec::new());
+        for (f, a) in angles.iter().enumerate() {
+            let t = trial.frame_time_s(f);
+            let row = implant
+                .time_s
+                .iter()
+                .position(|ti| (ti - t).abs() < 0.5 / trial.rate_hz());
+            if let Some(row) = row {
+                if a[1][0].is_finite() && implant.goniometer_deg[row].is_finite() {
+                    ours.push(a[1][0]);
+                    gon.push(implant.goniometer_deg[row]);
+                }
+            }
+        }
+        if ours.len() < 2 {
+            bail!("{}: no rows at the trial's frame times", path.display());
+        }
+        let peak = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
+        summary["goniometer_r"] = serde_json::json!(pearson(&ours, &gon));
+        summary["peak_flexion_error_deg"] = serde_json::json!(peak(&ours) - peak(&gon));
+    }
+    if args.json {
+        println!("{summary}");
+    } else {
+        eprintln!(
+            "genu: wrote {} and the .mot, segment poses and marker residuals",
+            csv_path.display()
+        );
+        eprintln!("{summary:#}");
+    }
+    Ok(())
+}
