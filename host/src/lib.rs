@@ -16,6 +16,8 @@
 //! - [`filter`]: zero-lag Butterworth low-pass (SciPy `filtfilt` edges) and finite differences.
 //! - [`qp_reference`]: the core QP solved by clarabel, the reference for `genu_core::qp`.
 //! - [`msk`]: the musculoskeletal model in natural coordinates (segments, interpolation, inertia).
+//! - [`stance`]: the stance phase and force plate of a leg, from the centre of pressure and the
+//!   foot markers.
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
 //!     `.osim`, CSV of 4×4 matrices) and the knee's ZXY angles, flexion positive;
@@ -55,5 +57,3 @@ mod test_rng;
 pub mod trajectory;
 pub mod trc;
 pub mod trial;
-//! - [`stance`]: the stance phase and force plate of a leg, from the centre of pressure and the
-//!   foot markers.

@@ -70,11 +70,10 @@ fn jw_og3_right_leg_kinematics() {
             .time_s
             .iter()
             .position(|ti| (ti - t).abs() < 0.5 / 120.0)
+            && implant.goniometer_deg[row].is_finite()
         {
-            if implant.goniometer_deg[row].is_finite() {
-                ours.push(*flex);
-                gon.push(implant.goniometer_deg[row]);
-            }
+            ours.push(*flex);
+            gon.push(implant.goniometer_deg[row]);
         }
     }
     let r = pearson(&ours, &gon);

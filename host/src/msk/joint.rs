@@ -507,6 +507,6 @@ mod tests {
         assert!(out[0].abs() < 1e-14);
         let mut three = [1.0; 3];
         Constraint::Coincident { a, b: a }.phi(&q, &mut three);
-        assert_eq!(three, [0.0; 3]);
+        assert!(three.iter().all(|x| *x == 0.0), "{three:?}");
     }
 }

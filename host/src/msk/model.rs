@@ -164,8 +164,8 @@ pub struct ModelMarker {
 #[derive(Debug, Clone, PartialEq)]
 enum Knee {
     ContactPoints {
-        /// Already mirrored for a left leg.
-        trajectory: Trajectory,
+        /// Already mirrored for a left leg (boxed: much larger than the other variant).
+        trajectory: Box<Trajectory>,
         /// Tibial X, Y, Z axes as shank directions.
         axes: [Attached; 3],
     },
@@ -322,7 +322,10 @@ impl Model {
                 };
                 let axes = [Vector3::x(), Vector3::y(), Vector3::z()]
                     .map(|e| Attached::new(shank, params[shank].b_inv() * e));
-                Knee::ContactPoints { trajectory, axes }
+                Knee::ContactPoints {
+                    trajectory: Box::new(trajectory),
+                    axes,
+                }
             }
             KneeModel::Spp => Knee::Fixed(spp_joint(&params, side)?),
         };

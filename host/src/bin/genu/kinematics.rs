@@ -252,11 +252,12 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
                 .time_s
                 .iter()
                 .position(|ti| (ti - t).abs() < 0.5 / trial.rate_hz());
-            if let Some(row) = row {
-                if a[1][0].is_finite() && implant.goniometer_deg[row].is_finite() {
-                    ours.push(a[1][0]);
-                    gon.push(implant.goniometer_deg[row]);
-                }
+            if let Some(row) = row
+                && a[1][0].is_finite()
+                && implant.goniometer_deg[row].is_finite()
+            {
+                ours.push(a[1][0]);
+                gon.push(implant.goniometer_deg[row]);
             }
         }
         if ours.len() < 2 {

@@ -126,7 +126,8 @@ fn dof_count_is_twelve() {
 /// configuration the thigh→shank pose satisfies the Feikes constraints (distance form).
 #[test]
 fn spp_knee_agrees_with_the_mechanism() {
-    for side in [Side::Right] {
+    {
+        let side = Side::Right;
         let model = Model::from_reference(&synthetic_reference(side), KneeModel::Spp).unwrap();
         let q = project(&model, &model.reference_q());
         let thigh = model.segment_frame(&q, 1).unwrap();
