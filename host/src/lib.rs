@@ -27,6 +27,8 @@
 //! - The device link (issue "device protocol"): [`link`] runs the firmware loop on a
 //!   pseudo-terminal and drives it from the host (configuration upload, sample stream, counters);
 //!   [`fault_injector`] corrupts frames on the way (drop, bit flip, truncate, duplicate, delay).
+//! - [`stance`]: the stance phase and force plate of a leg, from the centre of pressure and the
+//!   foot markers.
 //! - Contact points from registered surfaces (issue "contact points"):
 //!   - [`pose`]: pose sequences (GC fluoroscopy `.sto`, OpenSim coordinates through a joint of an
 //!     `.osim`, CSV of 4×4 matrices) and the knee's ZXY angles, flexion positive;
@@ -64,6 +66,7 @@ pub mod plot;
 pub mod pose;
 pub mod qp_reference;
 pub mod spp;
+pub mod stance;
 pub mod static_opt;
 pub mod stl;
 pub mod sto;

@@ -21,8 +21,19 @@
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
 //! - [`newton_euler`]: classical inverse dynamics from the ground up and the knee's external
 //!   moments (KAM, KFM, rotation) in the tibia frame.
+//! - [`joint`]: kinematic constraints between segments (spherical hip, universal ankle, the
+//!   knee's contact-point superimposition and sphere-on-plane mechanism), with Jacobians and
+//!   Hessian terms.
+//! - [`model`]: the one-leg multibody model (pelvis, thigh, shank, foot) built from a
+//!   reference pose: `Φ = [Φ_k; Φ_r]`, `K`, marker residuals.
+//! - [`mko`]: multibody kinematic optimisation, frame by frame (Newton on the KKT system, with
+//!   the contact points iterated on flexion).
+//! - [`angles`]: hip, knee and ankle angles (Z-X-Y) of a solved configuration.
+//! - [`from_markers`]: path (a), a leg's reference pose from a movement trial's markers alone.
 //! - [`reference`]: a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
+//! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set;
+//!   [`marker_placement`]: its markers moved to a static trial (OpenSim's MarkerPlacer).
 //!
 //! Methods work on one segment; the free functions of the same name work on a whole model.
 //!
@@ -40,11 +51,18 @@
 //!   `n1` and `n3` are in metres and `n2` is a fraction of `v` (dimensionless).
 //! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
 
+pub mod angles;
 pub mod derivatives;
 pub mod external;
+pub mod from_markers;
+pub mod from_osim;
 pub mod inertia;
 pub mod interpolation;
+pub mod joint;
 pub mod joint_centre;
+pub mod marker_placement;
+pub mod mko;
+pub mod model;
 pub mod newton_euler;
 pub mod reference;
 pub mod segment;
