@@ -34,8 +34,8 @@ mod function;
 mod joint;
 pub mod kinematics;
 pub mod markers;
-pub mod scale;
 mod muscle;
+pub mod scale;
 mod xml;
 
 use std::collections::HashMap;
