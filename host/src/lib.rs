@@ -24,6 +24,8 @@
 //! - [`gait`]: stance window, curves over 0–100 % stance, pk1/pk2 and impulses; [`validate`]:
 //!   RMSE (N, BW), R² and peak errors between a predicted and a measured curve.
 //! - [`static_opt`]: per-frame static optimisation with Lagrange multipliers (clarabel).
+//! - [`forces`]: a gait trial's knee loads: kinematics, consistent derivatives, the stance
+//!   plate's ground reaction and Newton–Euler up to the knee (the device's input stream).
 //! - The device link (issue "device protocol"): [`link`] runs the firmware loop on a
 //!   pseudo-terminal and drives it from the host (configuration upload, sample stream, counters);
 //!   [`fault_injector`] corrupts frames on the way (drop, bit flip, truncate, duplicate, delay).
@@ -54,6 +56,7 @@ pub mod device_config;
 pub mod distance;
 pub mod fault_injector;
 pub mod filter;
+pub mod forces;
 pub mod gait;
 pub mod implant;
 pub mod inspect;

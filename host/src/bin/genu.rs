@@ -6,6 +6,8 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
+#[path = "genu/forces.rs"]
+mod forces;
 #[path = "genu/kinematics.rs"]
 mod kinematics;
 
@@ -83,6 +85,9 @@ enum Command {
     /// Multibody kinematic optimisation of a C3D trial's leg (markers alone, path (a)): joint
     /// angles, residuals and segment poses as CSV and .mot.
     Kinematics(kinematics::KinematicsArgs),
+    /// Knee loads of a gait trial by inverse dynamics (default: JW og3): CSV, .sto and the
+    /// device estimator's input stream (`--stream`).
+    Forces(forces::ForcesArgs),
 }
 
 fn main() -> ExitCode {
@@ -121,6 +126,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Contact(args) => run_contact(&args),
         Command::Kinematics(args) => kinematics::run(&args),
+        Command::Forces(args) => forces::run(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
         Command::BenchQp {
             input,

@@ -77,13 +77,9 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
     cov / (va * vb).sqrt()
 }
 
-/// Runs `genu kinematics`.
-pub fn run(args: &KinematicsArgs) -> Result<()> {
-    let side = match args.side {
-        SideChoice::Right => Side::Right,
-        SideChoice::Left => Side::Left,
-    };
-    let knee = match (args.knee, &args.trajectory) {
+/// The model's knee for a `--knee` choice (`--trajectory` only with `pcp`).
+pub fn knee_model(choice: KneeChoice, trajectory: Option<&Path>) -> Result<KneeModel> {
+    Ok(match (choice, trajectory) {
         (KneeChoice::Lcp, None) => KneeModel::ContactPoints(LCP),
         (KneeChoice::Spp, None) => KneeModel::Spp,
         (KneeChoice::Pcp, Some(path)) => {
@@ -96,7 +92,16 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         }
         (KneeChoice::Pcp, None) => bail!("--knee pcp needs --trajectory FILE"),
         (_, Some(_)) => bail!("--trajectory is only used with --knee pcp"),
+    })
+}
+
+/// Runs `genu kinematics`.
+pub fn run(args: &KinematicsArgs) -> Result<()> {
+    let side = match args.side {
+        SideChoice::Right => Side::Right,
+        SideChoice::Left => Side::Left,
     };
+    let knee = knee_model(args.knee, args.trajectory.as_deref())?;
     let trial =
         read_c3d(&args.trial).with_context(|| format!("cannot read {}", args.trial.display()))?;
     let labels = MarkerLabels::grand_challenge(side);
