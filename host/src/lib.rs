@@ -68,6 +68,7 @@ pub mod osim;
 pub mod plot;
 pub mod pose;
 pub mod qp_reference;
+pub mod reduce;
 pub mod spp;
 pub mod stance;
 pub mod static_opt;

@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 mod forces;
 #[path = "genu/kinematics.rs"]
 mod kinematics;
+#[path = "genu/reduce.rs"]
+mod reduce;
 
 use genu_host::contact::{self, ContactConfig, ContactModel, table};
 use genu_host::mesh::LengthUnit;
@@ -85,6 +87,9 @@ enum Command {
     /// Multibody kinematic optimisation of a C3D trial's leg (markers alone, path (a)): joint
     /// angles, residuals and segment poses as CSV and .mot.
     Kinematics(kinematics::KinematicsArgs),
+    /// Fit the device's reduced knee model from gait2392 on a trial's subject and write the
+    /// device configuration (trajectory, reduced model, limits).
+    Reduce(reduce::ReduceArgs),
     /// Knee loads of a gait trial by inverse dynamics (default: JW og3): CSV, .sto and the
     /// device estimator's input stream (`--stream`).
     Forces(forces::ForcesArgs),
@@ -126,6 +131,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Contact(args) => run_contact(&args),
         Command::Kinematics(args) => kinematics::run(&args),
+        Command::Reduce(args) => reduce::run(&args),
         Command::Forces(args) => forces::run(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
         Command::BenchQp {

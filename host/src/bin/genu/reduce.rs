@@ -1,0 +1,139 @@
+//! `genu reduce`: the device configuration (contact trajectory, reduced knee model, limits)
+//! fitted from gait2392 on a trial's subject ([`genu_host::reduce`]).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use genu_core::contact::{LCP, Trajectory};
+use genu_core::estimator::DEFAULT_GROUPS;
+use genu_host::msk::joint_centre::Side;
+use genu_host::reduce::{self, DEFAULT_GROUPS as GROUP_SPECS, Leg, Weighting};
+
+/// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
+const JW_MASS_KG: f64 = 66.7;
+/// Standard gravity (m/s²).
+const G_M_PER_S2: f64 = 9.81;
+
+/// The arguments of `genu reduce`.
+#[derive(Debug, clap::Args)]
+pub struct ReduceArgs {
+    /// The full model (gait2392). Default: `gait2392/gait2392_thelen2003muscle.osim` in the
+    /// data directory.
+    #[arg(long, value_name = "OSIM")]
+    model: Option<PathBuf>,
+    /// The C3D trial whose markers give the subject's segments (path (a), Grand Challenge marker
+    /// set). Default: `gc4-jw/jw_ngait_og3.c3d` in the data directory.
+    #[arg(long, value_name = "C3D")]
+    trial: Option<PathBuf>,
+    /// Contact-point trajectory (`genu fit` output). Default: the generic LCP trajectory.
+    #[arg(long, value_name = "TOML")]
+    trajectory: Option<PathBuf>,
+    /// Body mass (kg): the configuration's body weight. Default: JW's 66.7 kg.
+    #[arg(long, value_name = "KG", default_value_t = JW_MASS_KG)]
+    mass_kg: f64,
+    /// The device configuration to write: the binary record, or its TOML view for `.toml`.
+    #[arg(long, value_name = "CONFIG")]
+    out: PathBuf,
+    /// Also write the TOML view beside `--out` (same name, `.toml`).
+    #[arg(long)]
+    toml: bool,
+    /// Print the groups and fit residuals as JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+fn or_data(path: Option<&PathBuf>, relative: &str) -> PathBuf {
+    path.cloned()
+        .unwrap_or_else(|| genu_host::data::data_dir().join(relative))
+}
+
+fn trajectory(path: Option<&Path>) -> Result<Trajectory> {
+    match path {
+        None => Ok(LCP),
+        Some(p) => Ok(genu_host::trajectory::read_toml(p)?
+            .trajectory()
+            .with_context(|| format!("{}: trajectory rejected", p.display()))?),
+    }
+}
+
+/// Runs `genu reduce`.
+pub fn run(args: &ReduceArgs) -> Result<()> {
+    anyhow::ensure!(
+        args.mass_kg.is_finite() && args.mass_kg > 0.0,
+        "--mass-kg must be a positive number, got {}",
+        args.mass_kg
+    );
+    let model_path = or_data(
+        args.model.as_ref(),
+        "gait2392/gait2392_thelen2003muscle.osim",
+    );
+    let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
+    let model = genu_host::osim::read(&model_path)?;
+    let trial = genu_host::c3d::read_c3d(&trial_path)?;
+    let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
+        .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
+    let trajectory = trajectory(args.trajectory.as_deref())?;
+    let reduction = reduce::reduce(
+        &leg,
+        &trajectory,
+        &GROUP_SPECS,
+        &Weighting::MaxIsometricForce,
+    )
+    .with_context(|| format!("{}: reduction", model_path.display()))?;
+    #[allow(clippy::cast_possible_truncation)] // the device's precision
+    let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
+    let config = reduction.config::<DEFAULT_GROUPS>(&trajectory, body_weight_n)?;
+    let names = genu_core::reduced::stand_in::GROUP_NAMES;
+    genu_host::device_config::write(&args.out, &config, Some(&names))?;
+    if args.toml {
+        genu_host::device_config::write(&args.out.with_extension("toml"), &config, Some(&names))?;
+    }
+    if args.json {
+        let groups: Vec<serde_json::Value> = reduction
+            .groups
+            .iter()
+            .map(|g| {
+                serde_json::json!({
+                    "name": g.name,
+                    "members": g.members,
+                    "f_max_n": g.f_max_n,
+                    "point_rms_mm": g.point_rms_m * 1e3,
+                    "point_max_mm": g.point_max_m * 1e3,
+                    "direction_rms_deg": g.direction_rms_deg,
+                    "direction_max_deg": g.direction_max_deg,
+                })
+            })
+            .collect();
+        let summary = serde_json::json!({
+            "body_weight_n": body_weight_n,
+            "flexion_max_deg": reduce::FLEXION_MAX_DEG,
+            "samples": reduce::SAMPLES,
+            "weighting": "max_isometric_force",
+            "groups": groups,
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "reduced model of {} on {} ({} groups, 0–{}° in {} samples, f_max weighting)",
+            model_path.display(),
+            trial_path.display(),
+            reduction.groups.len(),
+            reduce::FLEXION_MAX_DEG,
+            reduce::SAMPLES
+        );
+        println!("group                   f_max (N)  point rms/max (mm)  direction rms/max (°)");
+        for g in &reduction.groups {
+            println!(
+                "{:22} {:9.0}  {:7.2} {:7.2}      {:7.2} {:7.2}",
+                g.name,
+                g.f_max_n,
+                g.point_rms_m * 1e3,
+                g.point_max_m * 1e3,
+                g.direction_rms_deg,
+                g.direction_max_deg
+            );
+        }
+        println!("wrote {}", args.out.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,619 @@
+//! Fitting the device's reduced knee model ([`genu_core::reduced`]) from the full gait2392
+//! muscle model on a subject's segments.
+//!
+//! # Tour
+//! - [`Leg`]: gait2392's units of one leg ([`MuscleSet`]) on the subject's reference pose (for
+//!   JW, path (a) from the markers, [`Leg::from_markers`]), and [`Leg::pose_at`]: the leg with the
+//!   knee at a given flexion.
+//! - [`crossing_line`]: the piece of a unit's path that crosses the knee, in the tibia frame.
+//! - [`reduce`]: the groups ([`DEFAULT_GROUPS`]), pooled strengths and lines of action sampled
+//!   over [`FLEXION_MAX_DEG`] and fitted with cubics; [`Reduction::config`] turns it into the
+//!   device configuration.
+//!
+//! # Frames and signs
+//! The tibia frame is the shank SCS ([`crate::msk::reference`]): origin at the knee centre
+//! (shank `r_P`), X anterior, Y proximal, Z to the subject's right, which is lateral for a right
+//! knee; the contact trajectory is expressed in the same frame ([`crate::msk::model`]). For a
+//! left leg every z is negated, so the result is in the right-knee convention of
+//! [`genu_core::contact`]. Metres; flexion `θ` in radians, positive in flexion.
+//!
+//! # The knee at flexion θ ([`Leg::pose_at`])
+//! Pelvis and thigh stay as in the reference pose (so the hip flexion of the reference frame is
+//! kept: it sets the pelvis-to-tibia pieces of the biarticular units). The femur frame of the
+//! trajectory is the thigh SCS moved to the knee centre (thigh `r_D`). The tibia is rotated by
+//! `R_femur→tibia = R_z(−θ)` (pure flexion, OpenSim's `knee_angle = −θ`) and translated so that
+//! the femoral contact points of the trajectory at θ land on the tibial ones in the
+//! least-squares sense of the contact-point knee's five rows (medial x, y, z; lateral x, y):
+//! with `o` the femur origin in the tibia frame and `c` the contact points,
+//! `o_x = mean_{m,l}(c_t − R c_f)_x`, `o_y` alike, `o_z = (c_mt − R c_mf)_z`. Abduction and
+//! axial rotation are left at zero. The foot follows the shank rigidly.
+//!
+//! # Lines of action
+//! For each member unit at each sampled θ, the crossing piece is the first piece of the active
+//! path from a pelvis or thigh point `p_f` to a shank or foot point `p_t`. Its direction is
+//! `d = (p_f − p_t)/|p_f − p_t|` (towards the femur, as [`genu_core::reduced::MuscleGroup`]
+//! wants) and its tibial point is `p_t` when that point is on the shank; for the gastrocnemii
+//! (femur → calcaneus) it is where the line crosses the plane `y = 0` of the tibia frame (the
+//! moment `r × d` is the same at any point of the line).
+//!
+//! # Pooling and fit
+//! Group `g` pools its members `i` with weights `w_i`: `d_g = normalise(Σ w_i d_i)`,
+//! `r_g = Σ w_i r_i / Σ w_i`, at every θ. The default weights are the members' maximum
+//! isometric forces ([`Weighting::MaxIsometricForce`]); [`Weighting::Given`] takes per-unit
+//! weights, e.g. each unit's mean force over stance from the full model's static
+//! optimisation. Each of the six coordinates is fitted with a least-squares cubic of θ over
+//! [`SAMPLES`] evenly spaced flexions on `0..=FLEXION_MAX_DEG`; the fit is then evaluated in
+//! `f32` as the device does and its residuals reported ([`GroupFit`]). The group strength is
+//! the sum of the members' `max_isometric_force` (Delp et al. 1990 as in gait2392).
+
+use genu_core::config::{DeviceConfig, Limits};
+use genu_core::contact::{Cubic, PointPath, Trajectory};
+use genu_core::reduced::{DEFAULT_CONTACT_WEIGHT, MuscleGroup, ReducedModel};
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
+};
+
+use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
+use crate::msk::joint_centre::{JointCentreError, PelvisMarkers, Side, hip_centre_regression};
+use crate::msk::reference::ReferencePose;
+use crate::msk::{MskError, Q, SegmentParameters};
+use crate::muscle::angles::JointAngles;
+use crate::muscle::{
+    BodyMaps, MuscleError, MuscleSet, MusculotendonUnit, PelvisAnchor, SEGMENTS, SegmentLengths,
+};
+use crate::trial::Markers;
+
+/// Highest sampled flexion (degrees); the lowest is 0.
+pub const FLEXION_MAX_DEG: f64 = 100.0;
+
+/// Number of sampled flexions (every degree).
+pub const SAMPLES: usize = 101;
+
+/// Number of groups of [`DEFAULT_GROUPS`].
+pub const GROUPS: usize = genu_core::reduced::stand_in::GROUPS;
+
+/// A muscle group: its name and its member units (gait2392 names without the `_r`/`_l` suffix).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GroupSpec {
+    /// The group's name.
+    pub name: &'static str,
+    /// Member units.
+    pub members: &'static [&'static str],
+}
+
+/// The default groups, in the variable order and with the names of
+/// [`genu_core::reduced::stand_in::GROUP_NAMES`]: every one of gait2392's 13 knee-crossing
+/// units belongs to exactly one group (the medial hamstrings are split into semimembranosus
+/// and semitendinosus, as in the stand-in, to make the ten groups of the device build).
+pub const DEFAULT_GROUPS: [GroupSpec; GROUPS] = [
+    GroupSpec {
+        name: "vasti",
+        members: &["vas_med", "vas_int", "vas_lat"],
+    },
+    GroupSpec {
+        name: "rectus_femoris",
+        members: &["rect_fem"],
+    },
+    GroupSpec {
+        name: "semimembranosus",
+        members: &["semimem"],
+    },
+    GroupSpec {
+        name: "semitendinosus",
+        members: &["semiten"],
+    },
+    GroupSpec {
+        name: "biceps_femoris_long",
+        members: &["bifemlh"],
+    },
+    GroupSpec {
+        name: "biceps_femoris_short",
+        members: &["bifemsh"],
+    },
+    GroupSpec {
+        name: "gastrocnemius_medial",
+        members: &["med_gas"],
+    },
+    GroupSpec {
+        name: "gastrocnemius_lateral",
+        members: &["lat_gas"],
+    },
+    GroupSpec {
+        name: "tfl_itb",
+        members: &["tfl"],
+    },
+    GroupSpec {
+        name: "sartorius_gracilis",
+        members: &["sar", "grac"],
+    },
+];
+
+/// Errors of the reduction. Each names the group or unit concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum ReduceError {
+    /// Path (a) failed on the trial.
+    #[error(transparent)]
+    FromMarkers(#[from] FromMarkersError),
+    /// The other hip centre could not be placed.
+    #[error("hip centre regression: {0}")]
+    Hip(#[from] JointCentreError),
+    /// A marker the pelvis needs is missing in the reference frame.
+    #[error("reference frame {frame}: marker {label} is missing")]
+    MissingMarker {
+        /// The frame (0-based).
+        frame: usize,
+        /// The label.
+        label: String,
+    },
+    /// The reference pose does not have four segments.
+    #[error("reference pose ({0}): expected pelvis, thigh, shank, foot")]
+    Segments(String),
+    /// A segment is degenerate.
+    #[error(transparent)]
+    Msk(#[from] MskError),
+    /// The muscle paths could not be built or evaluated.
+    #[error(transparent)]
+    Muscle(#[from] MuscleError),
+    /// A member of a group is not a unit of the model.
+    #[error("group {group}: the model has no unit {unit}")]
+    MissingMember {
+        /// The group.
+        group: String,
+        /// The unit's full name.
+        unit: String,
+    },
+    /// A member does not cross the knee.
+    #[error("group {group}: unit {unit} does not cross the knee at {flexion_deg}° flexion")]
+    NotCrossing {
+        /// The group.
+        group: String,
+        /// The unit.
+        unit: String,
+        /// Where.
+        flexion_deg: f64,
+    },
+    /// A knee-crossing unit belongs to no group.
+    #[error("unit {0} crosses the knee but belongs to no group")]
+    Unassigned(String),
+    /// A group has no member, or weights that do not sum to a positive number.
+    #[error("group {0}: no member with a positive weight")]
+    NoWeight(String),
+    /// The trajectory could not be evaluated.
+    #[error("contact trajectory: {0:?}")]
+    Trajectory(genu_core::contact::ContactError),
+    /// The line fit is singular or not finite.
+    #[error("group {0}: the cubic fit is singular or not finite")]
+    Fit(String),
+    /// The number of groups differs from the configuration's.
+    #[error("{found} groups, the device configuration has {expected}")]
+    GroupCount {
+        /// Groups fitted.
+        found: usize,
+        /// Groups of the configuration type.
+        expected: usize,
+    },
+}
+
+/// gait2392's units of one leg on a subject's segments, in its reference pose.
+#[derive(Debug, Clone)]
+pub struct Leg {
+    /// The units.
+    pub muscles: MuscleSet,
+    /// Segment parameters (pelvis, thigh, shank, foot).
+    pub params: [SegmentParameters; SEGMENTS],
+    /// Reference coordinates (pelvis, thigh, shank, foot).
+    pub reference: [Q; SEGMENTS],
+}
+
+/// `Q` of each segment of a reference pose (pelvis, thigh, shank, foot).
+fn reference_q(pose: &ReferencePose) -> Result<[Q; SEGMENTS], ReduceError> {
+    let q: Vec<Q> = pose
+        .segments
+        .iter()
+        .map(|g| Q::new(g.u, g.proximal_m, g.distal_m, g.w))
+        .collect();
+    q.try_into()
+        .map_err(|_| ReduceError::Segments(pose.source.clone()))
+}
+
+impl Leg {
+    /// The units of `model` (gait2392) on `pose`, scaled by [`BodyMaps::gait2392_default`];
+    /// `other_hip_m` is the other leg's hip centre in the pose's frame (it sets the pelvis
+    /// scale).
+    pub fn from_reference(
+        model: &crate::osim::Model,
+        pose: &ReferencePose,
+        other_hip_m: &Vector3<f64>,
+    ) -> Result<Self, ReduceError> {
+        let reference = reference_q(pose)?;
+        let mut params = Vec::with_capacity(SEGMENTS);
+        for q in &reference {
+            params.push(SegmentParameters::from_q(q)?);
+        }
+        let params: [SegmentParameters; SEGMENTS] = params
+            .try_into()
+            .map_err(|_| ReduceError::Segments(pose.source.clone()))?;
+        let pelvis = PelvisAnchor::from_pelvis(&reference[0], &reference[1].r_p_m(), other_hip_m)?;
+        let lengths = SegmentLengths::from_params(&params);
+        let maps = BodyMaps::gait2392_default(model, pose.side, &lengths, &pelvis)?;
+        let muscles = MuscleSet::from_osim(model, pose.side, &maps, &params)?;
+        Ok(Self {
+            muscles,
+            params,
+            reference,
+        })
+    }
+
+    /// Path (a) on a trial's markers (the Grand Challenge marker set, as for JW): the reference
+    /// pose of `side` and, for the pelvis scale, the other hip centre by the same Harrington
+    /// et al. 2007 regression in the same frame.
+    pub fn from_markers(
+        model: &crate::osim::Model,
+        markers: &Markers,
+        side: Side,
+    ) -> Result<Self, ReduceError> {
+        let labels = MarkerLabels::grand_challenge(side);
+        let (pose, report) = reference_from_markers(markers, &labels, side)?;
+        let frame = report.reference_frame;
+        let at = |label: &String| {
+            markers
+                .index_of(label)
+                .and_then(|i| markers.get(frame, i))
+                .map(|p| Point3::from(Vector3::from(p)))
+                .ok_or_else(|| ReduceError::MissingMarker {
+                    frame,
+                    label: label.clone(),
+                })
+        };
+        let [ra, la, rp, lp] = &labels.pelvis_landmarks;
+        let landmarks = PelvisMarkers {
+            r_asis_m: at(ra)?,
+            l_asis_m: at(la)?,
+            r_psis_m: at(rp)?,
+            l_psis_m: at(lp)?,
+        };
+        let other = match side {
+            Side::Right => Side::Left,
+            Side::Left => Side::Right,
+        };
+        let other_hip = hip_centre_regression(&landmarks, other)?
+            .centre_global_m
+            .coords;
+        Self::from_reference(model, &pose, &other_hip)
+    }
+
+    /// The leg with the knee at `flexion_rad` on `trajectory` (module docs): pelvis and thigh
+    /// as in the reference, shank and foot moved.
+    pub fn pose_at(
+        &self,
+        trajectory: &Trajectory,
+        flexion_rad: f64,
+    ) -> Result<[Q; SEGMENTS], ReduceError> {
+        let trajectory = match self.muscles.side {
+            Side::Right => *trajectory,
+            Side::Left => trajectory.mirrored(),
+        };
+        #[allow(clippy::cast_possible_truncation)] // the device's precision
+        let c = trajectory
+            .evaluate(flexion_rad as f32)
+            .map_err(ReduceError::Trajectory)?;
+        let v = |p: [f32; 3]| Vector3::from(p.map(f64::from));
+        let r_tf = Rotation3::from_axis_angle(&Vector3::z_axis(), flexion_rad);
+        let med = v(c.medial_tibia.position_m) - r_tf * v(c.medial_femur.position_m);
+        let lat = v(c.lateral_tibia.position_m) - r_tf * v(c.lateral_femur.position_m);
+        // Femur origin in the tibia frame, least squares of the five contact rows.
+        let o = Vector3::new(0.5 * (med.x + lat.x), 0.5 * (med.y + lat.y), med.z);
+        let tibia_in_femur = Isometry3::from_parts(
+            Translation3::from(-(r_tf.inverse() * o)),
+            UnitQuaternion::from_rotation_matrix(&r_tf.inverse()),
+        );
+        let thigh = self.reference[1].frame()?;
+        let knee_in_thigh = thigh.inverse_transform_point(&Point3::from(self.reference[1].r_d_m()));
+        let shank = thigh * Translation3::from(knee_in_thigh.coords) * tibia_in_femur;
+        let shank_ref = self.reference[2].frame()?;
+        let foot = shank * (shank_ref.inverse() * self.reference[3].frame()?);
+        Ok([
+            self.reference[0],
+            self.reference[1],
+            Q::from_frame(&shank, &self.params[2]),
+            Q::from_frame(&foot, &self.params[3]),
+        ])
+    }
+}
+
+/// One sample of a line of action: flexion (rad), tibial point (m) and unit direction towards
+/// the femur, tibia frame (right-knee convention).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineSample {
+    /// Knee flexion (rad).
+    pub flexion_rad: f64,
+    /// Tibial point (m).
+    pub point_m: Vector3<f64>,
+    /// Unit direction.
+    pub direction: Vector3<f64>,
+}
+
+/// Whether a unit has points on both sides of the knee (pelvis/thigh and shank/foot).
+pub fn crosses_knee(unit: &MusculotendonUnit) -> bool {
+    unit.points.iter().any(|p| p.segment <= 1) && unit.points.iter().any(|p| p.segment >= 2)
+}
+
+/// The knee-crossing piece of `unit` at pose `q` (module docs), in the tibia frame (shank SCS,
+/// z negated for a left leg). `None` when the active path does not cross the knee.
+pub fn crossing_line(
+    unit: &MusculotendonUnit,
+    q: &[Q; SEGMENTS],
+    side: Side,
+) -> Result<Option<(Vector3<f64>, Vector3<f64>)>, ReduceError> {
+    let angles = JointAngles::new(q, false)?;
+    let segments: Vec<usize> = unit
+        .points
+        .iter()
+        .filter(|p| {
+            p.active_when
+                .is_none_or(|(a, [lo, hi])| (lo..=hi).contains(&angles.value_rad(a)))
+        })
+        .map(|p| p.segment)
+        .collect();
+    let path = unit.path_m(q, &angles)?;
+    let Some(k) = segments.windows(2).position(|s| s[0] <= 1 && s[1] >= 2) else {
+        return Ok(None);
+    };
+    let tibia = q[2].frame()?;
+    let local = |p: &Vector3<f64>| {
+        let mut l = tibia.inverse_transform_point(&Point3::from(*p)).coords;
+        if side == Side::Left {
+            l.z = -l.z;
+        }
+        l
+    };
+    let (p_f, p_t) = (local(&path[k]), local(&path[k + 1]));
+    let d = (p_f - p_t).normalize();
+    let point = if segments[k + 1] == 2 || d.y.abs() < 0.2 {
+        p_t
+    } else {
+        p_t - d * (p_t.y / d.y)
+    };
+    Ok(Some((point, d)))
+}
+
+/// How members are weighted when a group's lines are pooled.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Weighting {
+    /// By `max_isometric_force` (the default).
+    MaxIsometricForce,
+    /// Given weights by unit base name (no side suffix), e.g. mean forces over stance from the
+    /// full model's static optimisation; a member without a weight gets 0.
+    Given(Vec<(String, f64)>),
+}
+
+/// One fitted group: the core's [`MuscleGroup`] and how well its cubics reproduce the pooled
+/// samples (evaluated in `f32`, as on the device).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupFit {
+    /// The group's name.
+    pub name: String,
+    /// Member units (full names).
+    pub members: Vec<String>,
+    /// Sum of the members' maximum isometric forces (N).
+    pub f_max_n: f64,
+    /// The fitted group.
+    pub group: MuscleGroup,
+    /// The pooled samples that were fitted.
+    pub samples: Vec<LineSample>,
+    /// RMS distance between fitted and sampled tibial points (m).
+    pub point_rms_m: f64,
+    /// Largest such distance (m).
+    pub point_max_m: f64,
+    /// RMS angle between fitted (normalised) and sampled directions (degrees).
+    pub direction_rms_deg: f64,
+    /// Largest such angle (degrees).
+    pub direction_max_deg: f64,
+    /// RMS of `|r × d|` fitted minus sampled: the error of the moment per newton about the
+    /// tibia origin (m), what the QP sees (a point error along the line does not count).
+    pub moment_arm_rms_m: f64,
+    /// Largest such error (m).
+    pub moment_arm_max_m: f64,
+}
+
+/// The result of [`reduce`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reduction {
+    /// The groups, in variable order.
+    pub groups: Vec<GroupFit>,
+}
+
+/// Least-squares cubic `c0 + c1 θ + c2 θ² + c3 θ³` through `(theta, values)` (SVD).
+fn fit_cubic(theta: &[f64], values: &[f64]) -> Option<[f64; 4]> {
+    let a = DMatrix::from_fn(theta.len(), 4, |i, j| theta[i].powi(j as i32));
+    let b = DVector::from_column_slice(values);
+    let x = a.svd(true, true).solve(&b, 1e-12).ok()?;
+    let c = [x[0], x[1], x[2], x[3]];
+    c.iter().all(|v| v.is_finite()).then_some(c)
+}
+
+#[allow(clippy::cast_possible_truncation)] // the device's precision
+fn cubic(c: [f64; 4]) -> Cubic {
+    Cubic::new(c[0] as f32, c[1] as f32, c[2] as f32, c[3] as f32)
+}
+
+fn fit_path(theta: &[f64], values: &[Vector3<f64>]) -> Option<PointPath> {
+    let axis = |k: usize| {
+        let v: Vec<f64> = values.iter().map(|p| p[k]).collect();
+        fit_cubic(theta, &v).map(cubic)
+    };
+    Some(PointPath {
+        x: axis(0)?,
+        y: axis(1)?,
+        z: axis(2)?,
+    })
+}
+
+/// `PointPath` evaluated in `f32` (as the device does), widened.
+#[allow(clippy::cast_possible_truncation)]
+pub fn eval_path(p: &PointPath, flexion_rad: f64) -> Vector3<f64> {
+    Vector3::from(p.sample(flexion_rad as f32).position_m.map(f64::from))
+}
+
+/// The sampled flexions: [`SAMPLES`] evenly spaced on `0..=FLEXION_MAX_DEG` (rad).
+pub fn sample_flexions_rad() -> Vec<f64> {
+    (0..SAMPLES)
+        .map(|i| (FLEXION_MAX_DEG * i as f64 / (SAMPLES - 1) as f64).to_radians())
+        .collect()
+}
+
+/// Fits `specs` from `leg` with the knee driven by `trajectory` (module docs).
+pub fn reduce(
+    leg: &Leg,
+    trajectory: &Trajectory,
+    specs: &[GroupSpec],
+    weighting: &Weighting,
+) -> Result<Reduction, ReduceError> {
+    let side = leg.muscles.side;
+    let sfx = crate::muscle::scaling::suffix(side);
+    // Every knee-crossing unit must be in a group.
+    for u in leg.muscles.units.iter().filter(|u| crosses_knee(u)) {
+        let in_group = specs
+            .iter()
+            .any(|s| s.members.iter().any(|m| format!("{m}{sfx}") == u.name));
+        if !in_group {
+            return Err(ReduceError::Unassigned(u.name.clone()));
+        }
+    }
+    let flexions = sample_flexions_rad();
+    let poses = flexions
+        .iter()
+        .map(|&t| leg.pose_at(trajectory, t))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut groups = Vec::with_capacity(specs.len());
+    for spec in specs {
+        let mut members = Vec::new();
+        for m in spec.members {
+            let name = format!("{m}{sfx}");
+            let unit = leg
+                .muscles
+                .index_of(&name)
+                .and_then(|i| leg.muscles.units.get(i))
+                .ok_or_else(|| ReduceError::MissingMember {
+                    group: spec.name.to_string(),
+                    unit: name.clone(),
+                })?;
+            let w = match weighting {
+                Weighting::MaxIsometricForce => unit.max_isometric_force_n,
+                Weighting::Given(list) => {
+                    list.iter().find(|(n, _)| n == m).map_or(0.0, |(_, w)| *w)
+                }
+            };
+            members.push((unit, w));
+        }
+        let total_w: f64 = members.iter().map(|(_, w)| w).sum();
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN has no weight
+        if !(total_w > 0.0) {
+            return Err(ReduceError::NoWeight(spec.name.to_string()));
+        }
+        let mut samples = Vec::with_capacity(SAMPLES);
+        for (q, &theta) in poses.iter().zip(&flexions) {
+            let (mut r, mut d) = (Vector3::zeros(), Vector3::zeros());
+            for (unit, w) in &members {
+                let (ri, di) =
+                    crossing_line(unit, q, side)?.ok_or_else(|| ReduceError::NotCrossing {
+                        group: spec.name.to_string(),
+                        unit: unit.name.clone(),
+                        flexion_deg: theta.to_degrees(),
+                    })?;
+                r += ri * (*w / total_w);
+                d += di * (*w / total_w);
+            }
+            samples.push(LineSample {
+                flexion_rad: theta,
+                point_m: r,
+                direction: d.normalize(),
+            });
+        }
+        let fit_err = || ReduceError::Fit(spec.name.to_string());
+        let points: Vec<Vector3<f64>> = samples.iter().map(|s| s.point_m).collect();
+        let dirs: Vec<Vector3<f64>> = samples.iter().map(|s| s.direction).collect();
+        let group = MuscleGroup {
+            #[allow(clippy::cast_possible_truncation)]
+            f_max_n: members
+                .iter()
+                .map(|(u, _)| u.max_isometric_force_n)
+                .sum::<f64>() as f32,
+            direction: fit_path(&flexions, &dirs).ok_or_else(fit_err)?,
+            tibial_point_m: fit_path(&flexions, &points).ok_or_else(fit_err)?,
+        };
+        let (mut p2, mut pmax, mut a2, mut amax) = (0.0, 0.0f64, 0.0, 0.0f64);
+        let (mut m2, mut mmax) = (0.0, 0.0f64);
+        for s in &samples {
+            let rf = eval_path(&group.tibial_point_m, s.flexion_rad);
+            let e = (rf - s.point_m).norm();
+            let fd = eval_path(&group.direction, s.flexion_rad).normalize();
+            let em = (rf.cross(&fd) - s.point_m.cross(&s.direction)).norm();
+            m2 += em * em;
+            mmax = mmax.max(em);
+            let a = fd.dot(&s.direction).clamp(-1.0, 1.0).acos().to_degrees();
+            p2 += e * e;
+            a2 += a * a;
+            pmax = pmax.max(e);
+            amax = amax.max(a);
+        }
+        let n = samples.len() as f64;
+        groups.push(GroupFit {
+            name: spec.name.to_string(),
+            members: members.iter().map(|(u, _)| u.name.clone()).collect(),
+            f_max_n: members.iter().map(|(u, _)| u.max_isometric_force_n).sum(),
+            group,
+            samples,
+            point_rms_m: (p2 / n).sqrt(),
+            point_max_m: pmax,
+            direction_rms_deg: (a2 / n).sqrt(),
+            direction_max_deg: amax,
+            moment_arm_rms_m: (m2 / n).sqrt(),
+            moment_arm_max_m: mmax,
+        });
+    }
+    Ok(Reduction { groups })
+}
+
+impl Reduction {
+    /// The reduced model for a subject of `body_weight_n` (contact weight
+    /// [`DEFAULT_CONTACT_WEIGHT`]).
+    pub fn model<const K: usize>(
+        &self,
+        body_weight_n: f32,
+    ) -> Result<ReducedModel<K>, ReduceError> {
+        let groups: [MuscleGroup; K] = self
+            .groups
+            .iter()
+            .map(|g| g.group)
+            .collect::<Vec<_>>()
+            .try_into()
+            .map_err(|_| ReduceError::GroupCount {
+                found: self.groups.len(),
+                expected: K,
+            })?;
+        Ok(ReducedModel {
+            groups,
+            body_weight_n,
+            contact_weight: DEFAULT_CONTACT_WEIGHT,
+        })
+    }
+
+    /// The device configuration: `trajectory`, this model and [`Limits::DEFAULT`],
+    /// `config_version` 1. Not validated here ([`crate::device_config::write`] does).
+    pub fn config<const K: usize>(
+        &self,
+        trajectory: &Trajectory,
+        body_weight_n: f32,
+    ) -> Result<DeviceConfig<K>, ReduceError> {
+        Ok(DeviceConfig {
+            config_version: 1,
+            trajectory: *trajectory,
+            model: self.model(body_weight_n)?,
+            limits: Limits::DEFAULT,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests;
