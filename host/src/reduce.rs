@@ -333,6 +333,9 @@ pub struct LineSample {
     pub direction: Vector3<f64>,
 }
 
+/// A line of action: tibial point (m) and unit direction towards the femur, tibia frame.
+pub type Line = (Vector3<f64>, Vector3<f64>);
+
 /// Whether a unit has points on both sides of the knee (pelvis/thigh and shank/foot).
 pub fn crosses_knee(unit: &MusculotendonUnit) -> bool {
     unit.points.iter().any(|p| p.segment <= 1) && unit.points.iter().any(|p| p.segment >= 2)
@@ -344,7 +347,7 @@ pub fn crossing_line(
     unit: &MusculotendonUnit,
     q: &[Q; SEGMENTS],
     side: Side,
-) -> Result<Option<(Vector3<f64>, Vector3<f64>)>, ReduceError> {
+) -> Result<Option<Line>, ReduceError> {
     let angles = JointAngles::new(q, false)?;
     let segments: Vec<usize> = unit
         .points
