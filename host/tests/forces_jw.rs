@@ -80,3 +80,39 @@ fn jw_og3_knee_loads() {
         assert!((r.sample.moment_nm[0] + kam).abs() <= 1e-4 * kam.abs().max(1.0));
     }
 }
+
+/// Bad input: the trial with its plates' channels zeroed (in memory: no file is copied) has no
+/// plate contact for the right leg; the error names the file and the leg.
+#[test]
+fn jw_og3_without_plate_contact_is_a_clear_error() {
+    use genu_host::forces::{ForcesError, knee_inverse_dynamics};
+    use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
+    use genu_host::msk::joint_centre::Side;
+    use genu_host::msk::mko::{MkoOptions, solve_trial};
+    use genu_host::msk::model::Model;
+
+    let c3d = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
+    let mut trial = genu_host::c3d::read_c3d(&c3d).unwrap();
+    let labels = MarkerLabels::grand_challenge(Side::Right);
+    let (pose, _) = reference_from_markers(&trial.markers, &labels, Side::Right).unwrap();
+    let model = Model::from_reference(&pose, KneeModel::ContactPoints(LCP)).unwrap();
+    let k = solve_trial(&model, &trial.markers, &MkoOptions::default(), |_| {}).unwrap();
+    let channels: Vec<usize> = trial
+        .plates
+        .iter()
+        .flat_map(|p| p.channels.clone())
+        .collect();
+    for c in channels {
+        trial.analog.samples[c].iter_mut().for_each(|x| *x = 0.0);
+    }
+    let foot: Vec<&str> = labels.foot.iter().map(String::as_str).collect();
+    let err = knee_inverse_dynamics(&trial, &model, &k, &foot, &InverseDynamicsOptions::jw())
+        .unwrap_err();
+    assert!(matches!(err, ForcesError::NoStance { .. }), "{err:?}");
+    let text = err.to_string();
+    assert!(
+        text.contains("jw_ngait_og3.c3d")
+            && text.contains("no force-plate contact for the right leg"),
+        "{text}"
+    );
+}

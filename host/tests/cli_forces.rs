@@ -1,0 +1,66 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! `genu forces` on JW og3 (skipped without the data): the knee-loads CSV and .sto, the JSON
+//! summary, and a stream that `genu_host::stream` reads back and that equals the committed
+//! fixture `fixtures/jw-og3-stream.csv` row for row (same pipeline, same bits); a file that is
+//! not a C3D is a clear error.
+
+use std::process::Command;
+
+fn genu() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_genu"))
+}
+
+#[test]
+fn jw_og3_forces_outputs_and_stream() {
+    let c3d = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
+    let dir = tempfile::tempdir().unwrap();
+    let stream = dir.path().join("s.csv");
+    let out = genu()
+        .arg("forces")
+        .arg(&c3d)
+        .arg("--stream")
+        .arg(&stream)
+        .arg("--json")
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["stance_plate"], 2);
+    assert_eq!(json["frames"], 291);
+    let csv = std::fs::read_to_string(dir.path().join("jw_ngait_og3_knee_loads.csv")).unwrap();
+    assert!(csv.starts_with(
+        "time_s,stance_pct,knee_flexion_deg,force_x_n,force_y_n,force_z_n,kam_nm,kfm_nm,rotation_nm\n"
+    ));
+    assert_eq!(csv.lines().count(), 292);
+    let sto = genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_knee_loads.sto")).unwrap();
+    assert_eq!(sto.labels[0], "time");
+    let rows = genu_host::stream::read(&stream).unwrap();
+    assert_eq!(rows.len(), 291);
+    let fixture =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/jw-og3-stream.csv");
+    let committed = genu_host::stream::read(&fixture).unwrap();
+    assert_eq!(rows, committed);
+}
+
+#[test]
+fn not_a_c3d_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.c3d");
+    std::fs::write(&bad, b"not a c3d file").unwrap();
+    let out = genu()
+        .arg("forces")
+        .arg(&bad)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.c3d"), "{err}");
+}
