@@ -28,7 +28,8 @@
 //!   plate's ground reaction and Newton–Euler up to the knee (the device's input stream).
 //! - The device link (issue "device protocol"): [`link`] runs the firmware loop on a
 //!   pseudo-terminal and drives it from the host (configuration upload, sample stream, counters);
-//!   [`fault_injector`] corrupts frames on the way (drop, bit flip, truncate, duplicate, delay).
+//!   [`fault_injector`] corrupts frames on the way (drop, bit flip, truncate, duplicate, delay);
+//!   [`demo`] is `genu demo`: the device in the loop on genu's own fixtures.
 //! - [`stance`]: the stance phase and force plate of a leg, from the centre of pressure and the
 //!   foot markers.
 //! - Contact points from registered surfaces (issue "contact points"):
@@ -52,6 +53,7 @@ pub mod c3d;
 pub mod compare;
 pub mod contact;
 pub mod data;
+pub mod demo;
 pub mod device_config;
 pub mod distance;
 pub mod fault_injector;

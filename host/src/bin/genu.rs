@@ -6,6 +6,8 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
+#[path = "genu/demo.rs"]
+mod demo;
 #[path = "genu/forces.rs"]
 mod forces;
 #[path = "genu/kinematics.rs"]
@@ -27,6 +29,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The device in the loop on genu's own fixtures over a pseudo-terminal (nothing from the
+    /// data directory): peak forces in body weights, link counters, a CSV and a PNG.
+    Demo(demo::DemoArgs),
     /// Print a one-screen summary of a file genu reads (C3D, TRC, STO/MOT, implant CSV, STL, OSIM).
     Inspect {
         /// The file. Default: the JW gait trial `gc4-jw/jw_ngait_og3.c3d` in the data directory.
@@ -133,6 +138,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Kinematics(args) => kinematics::run(&args),
         Command::Reduce(args) => reduce::run(&args),
         Command::Forces(args) => forces::run(&args),
+        Command::Demo(args) => demo::run(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
         Command::BenchQp {
             input,

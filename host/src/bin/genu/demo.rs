@@ -1,0 +1,104 @@
+//! `genu demo`: the device in the loop on the fixture stream over a pty (nothing from the data
+//! directory); the summary, the estimates CSV and a PNG of the forces.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use genu_host::demo::{self, DemoInputs, DemoOptions};
+
+/// The arguments of `genu demo`.
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// Output directory for `demo-estimates.csv` and `demo-forces.png` (created if needed).
+    #[arg(long, value_name = "DIR", default_value = "genu-demo")]
+    out: PathBuf,
+    /// Directory of the stream and configuration fixtures. Default: the workspace's `fixtures/`
+    /// (or `$GENU_FIXTURES`).
+    #[arg(long, value_name = "DIR")]
+    fixtures: Option<PathBuf>,
+    /// Percentage of the sample frames corrupted on the way to the device (dropped,
+    /// bit-flipped, truncated, duplicated or delayed, evenly).
+    #[arg(long, value_name = "PERCENT", default_value_t = 1.0)]
+    corruption_percent: f64,
+    /// Seed of the fault injector.
+    #[arg(long, default_value_t = DemoOptions::default().seed)]
+    seed: u64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The `--json` summary: the link counters of `genu stream`, the peaks, the faults injected.
+#[derive(serde::Serialize)]
+struct Json<'a> {
+    #[serde(flatten)]
+    summary: genu_host::link::replay::ReplaySummary,
+    #[serde(flatten)]
+    peaks: demo::PeaksBw,
+    body_weight_n: f32,
+    samples_solved: u64,
+    frames_corrupted: u64,
+    corruption_percent: f64,
+    wall_time_s: f64,
+    stream: &'a demo::Source,
+    config: &'a demo::Source,
+    csv: &'a std::path::Path,
+    plot: &'a std::path::Path,
+}
+
+/// Runs `genu demo`.
+pub fn run(args: &DemoArgs) -> Result<()> {
+    let inputs = DemoInputs::load(args.fixtures.as_deref())?;
+    let options = DemoOptions {
+        corruption: args.corruption_percent / 100.0,
+        seed: args.seed,
+    };
+    let bar = indicatif::ProgressBar::new(inputs.samples.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("demo {bar:40} {pos}/{len} samples {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let report = demo::run(&inputs, &options, &mut |n| bar.set_position(n))
+        .with_context(|| format!("device in the loop on {}", inputs.stream_source))?;
+    bar.finish_and_clear();
+    let (csv, png) = demo::write_outputs(&args.out, &inputs, &report)?;
+    let faults = &report.faults;
+    if args.json {
+        let json = Json {
+            summary: report.summary,
+            peaks: report.peaks,
+            body_weight_n: report.body_weight_n,
+            samples_solved: report.solved,
+            frames_corrupted: faults.destroyed() + faults.duplicated + faults.delayed,
+            corruption_percent: args.corruption_percent,
+            wall_time_s: report.wall.as_secs_f64(),
+            stream: &inputs.stream_source,
+            config: &inputs.config_source,
+            csv: &csv,
+            plot: &png,
+        };
+        println!("{}", serde_json::to_string_pretty(&json)?);
+        return Ok(());
+    }
+    let p = &report.peaks;
+    println!("stream: {}", inputs.stream_source);
+    println!("config: {}", inputs.config_source);
+    println!(
+        "device in the loop over a pty, {:.1} % of the sample frames corrupted: {} dropped, \
+         {} bit-flipped, {} truncated, {} duplicated, {} delayed ({:.2} s)",
+        args.corruption_percent,
+        faults.dropped,
+        faults.bit_flipped,
+        faults.truncated,
+        faults.duplicated,
+        faults.delayed,
+        report.wall.as_secs_f64()
+    );
+    println!("{}", report.summary);
+    println!(
+        "peak contact force ({} samples solved, body weight {:.1} N): medial {:.2} BW, \
+         lateral {:.2} BW, total {:.2} BW",
+        report.solved, report.body_weight_n, p.peak_medial_bw, p.peak_lateral_bw, p.peak_total_bw
+    );
+    println!("-> {}\n-> {}", csv.display(), png.display());
+    Ok(())
+}
