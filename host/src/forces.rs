@@ -8,10 +8,14 @@
 //!   the device estimator's input stream ([`inverse_dynamics::KneeInverseDynamics::stream`],
 //!   written by `genu forces --stream`).
 //!
-//! Static optimisation of the muscle and contact forces over stance builds on the same frames
-//! (issue 5, not part of this module yet).
+//! - [`contact`]: the static optimisation of every stance frame on the same frames, with the
+//!   gait2392 muscles: medial and lateral knee contact forces (the knee contact multipliers along
+//!   the tibial proximo-distal axis), their vectors, the muscle forces and every multiplier.
 
+pub mod contact;
 pub mod inverse_dynamics;
+
+pub use contact::{ContactForces, ContactFrame, ContactSolution, contact_forces};
 
 pub use inverse_dynamics::{
     ForcesError, InverseDynamicsOptions, KneeFrame, KneeInverseDynamics, TrialRun,

@@ -118,20 +118,43 @@ impl MuscleSet {
     /// (`femur`, `tibia`, `talus`, `calcn`, `toes` with the side's suffix), its points placed in
     /// the segments by `maps` and turned into natural coordinates with the segments' `params`
     /// (pelvis, thigh, shank, foot). Muscles that touch no leg body (trunk muscles) are left out.
+    /// Fails on the first unit that cannot be built ([`MuscleSet::from_osim_skipping`] goes on).
     pub fn from_osim(
         model: &Model,
         side: Side,
         maps: &BodyMaps,
         params: &[SegmentParameters; SEGMENTS],
     ) -> Result<Self, MuscleError> {
+        let (set, skipped) = Self::from_osim_skipping(model, side, maps, params);
+        match skipped.into_iter().next() {
+            Some(e) => Err(e),
+            None => Ok(set),
+        }
+    }
+
+    /// As [`MuscleSet::from_osim`], but a unit that cannot be built (e.g. a point on a body
+    /// without a segment map, which cannot be scaled) is left out and its error returned, in
+    /// the model's order, so that the rest of the model can still be used.
+    pub fn from_osim_skipping(
+        model: &Model,
+        side: Side,
+        maps: &BodyMaps,
+        params: &[SegmentParameters; SEGMENTS],
+    ) -> (Self, Vec<MuscleError>) {
         let leg = scaling::leg_bodies(side);
-        let units = model
+        let mut units = Vec::new();
+        let mut skipped = Vec::new();
+        for m in model
             .muscles
             .iter()
             .filter(|m| m.path.iter().any(|p| leg.iter().any(|b| b == p.body())))
-            .map(|m| MusculotendonUnit::from_osim(m, maps, params))
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { side, units })
+        {
+            match MusculotendonUnit::from_osim(m, maps, params) {
+                Ok(u) => units.push(u),
+                Err(e) => skipped.push(e),
+            }
+        }
+        (Self { side, units }, skipped)
     }
 
     /// Musculotendon lengths (m) at `q` (pelvis, thigh, shank, foot).

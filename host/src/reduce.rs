@@ -199,6 +199,9 @@ pub enum ReduceError {
 pub struct Leg {
     /// The units.
     pub muscles: MuscleSet,
+    /// The units that could not be built (left out of `muscles`; [`reduce`] refuses a leg with
+    /// any, the static optimisation goes on without them).
+    pub skipped: Vec<MuscleError>,
     /// Segment parameters (pelvis, thigh, shank, foot).
     pub params: [SegmentParameters; SEGMENTS],
     /// Reference coordinates (pelvis, thigh, shank, foot).
@@ -236,9 +239,10 @@ impl Leg {
         let pelvis = PelvisAnchor::from_pelvis(&reference[0], &reference[1].r_p_m(), other_hip_m)?;
         let lengths = SegmentLengths::from_params(&params);
         let maps = BodyMaps::gait2392_default(model, pose.side, &lengths, &pelvis)?;
-        let muscles = MuscleSet::from_osim(model, pose.side, &maps, &params)?;
+        let (muscles, skipped) = MuscleSet::from_osim_skipping(model, pose.side, &maps, &params);
         Ok(Self {
             muscles,
+            skipped,
             params,
             reference,
         })
@@ -472,6 +476,9 @@ pub fn reduce(
     specs: &[GroupSpec],
     weighting: &Weighting,
 ) -> Result<Reduction, ReduceError> {
+    if let Some(e) = leg.skipped.first() {
+        return Err(e.clone().into());
+    }
     let side = leg.muscles.side;
     let sfx = crate::muscle::scaling::suffix(side);
     // Every knee-crossing unit must be in a group.

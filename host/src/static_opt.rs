@@ -95,14 +95,52 @@ pub enum StaticOptError {
     Frame(#[from] FrameError),
 }
 
+impl StaticOptError {
+    /// The per-frame status word of this failure (`infeasible`, `not_converged`, …;
+    /// `bad_input` for sizes, values and configuration).
+    pub fn status(&self) -> &'static str {
+        match self {
+            Self::Frame(e) => e.kind.as_str(),
+            Self::Config { .. } | Self::Size { .. } | Self::BadValue { .. } => "bad_input",
+        }
+    }
+}
+
 /// A frame that did not solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("frame {frame}: static optimisation {reason}")]
 pub struct FrameError {
     /// 0-based frame.
     pub frame: usize,
+    /// The kind of failure (the status written per frame).
+    pub kind: FrameFailure,
     /// What happened, e.g. "is infeasible (clarabel: PrimalInfeasible)".
     pub reason: String,
+}
+
+/// Why a frame did not solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameFailure {
+    /// Non-finite `b`, `L` or `K`.
+    NonFiniteInput,
+    /// No non-negative muscle forces (and bounded multipliers) balance the frame.
+    Infeasible,
+    /// clarabel stopped without a solution (iteration cap, numerical trouble).
+    NotConverged,
+    /// The solver could not be set up or updated with the frame's data.
+    Setup,
+}
+
+impl FrameFailure {
+    /// A short status word for per-frame outputs (`infeasible`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::NonFiniteInput => "non_finite_input",
+            Self::Infeasible => "infeasible",
+            Self::NotConverged => "not_converged",
+            Self::Setup => "setup_failed",
+        }
+    }
 }
 
 /// The objective's muscle term.
@@ -164,7 +202,7 @@ impl Weights {
             Role::KneeTangential => self.knee_tangential,
             Role::Joint => self.joint,
             Role::BoneAxial => self.bone_axial,
-            Role::Ligament => self.ligament,
+            Role::Ligament | Role::FreeLigament => self.ligament,
             Role::Other => self.other,
         }
     }
@@ -306,6 +344,9 @@ pub enum Role {
     BoneAxial,
     /// Ligament or tendon length: bounded `s λ ≥ 0` (tension).
     Ligament,
+    /// A ligament kept isometric whose force is left free, weighted as a ligament: the MCL of
+    /// the sphere-on-plane knee, whose lower bound is −∞ in the group's code (methods.md §3.6).
+    FreeLigament,
     /// Anything else: free.
     Other,
 }
@@ -485,6 +526,7 @@ impl StaticOptimisation {
             .all(|x| x.is_finite());
         if !finite {
             return Err(FrameError {
+                kind: FrameFailure::NonFiniteInput,
                 frame,
                 reason: "has non-finite inputs (b, L or K)".to_string(),
             }
@@ -497,6 +539,7 @@ impl StaticOptimisation {
                 let updated = s.update_A(&a.nzval).and_then(|()| s.update_b(&b));
                 if let Err(e) = updated {
                     return Err(FrameError {
+                        kind: FrameFailure::Setup,
                         frame,
                         reason: format!("could not update the solver data ({e})"),
                     }
@@ -530,6 +573,7 @@ impl StaticOptimisation {
                 };
                 let s = DefaultSolver::new(&p, &vec![0.0; nv], &a, &b, &cones, settings).map_err(
                     |e| FrameError {
+                        kind: FrameFailure::Setup,
                         frame,
                         reason: format!("could not set up clarabel ({e})"),
                     },
@@ -543,6 +587,7 @@ impl StaticOptimisation {
             SolverStatus::Solved => {}
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 return Err(FrameError {
+                    kind: FrameFailure::Infeasible,
                     frame,
                     reason: format!(
                         "is infeasible: no non-negative muscle forces balance the frame (clarabel: {:?})",
@@ -553,6 +598,7 @@ impl StaticOptimisation {
             }
             other => {
                 return Err(FrameError {
+                    kind: FrameFailure::NotConverged,
                     frame,
                     reason: format!("did not converge (clarabel: {other:?})"),
                 }

@@ -9,7 +9,10 @@
 //! - `pk1_error_pct = 100 (pk1_p − pk1_m) / pk1_m`, likewise pk2 (positive: overestimate).
 
 use crate::gait::{GaitError, StanceCurve};
-use crate::implant::body_weight_n;
+use crate::implant::{ImplantForces, body_weight_n};
+
+/// Medial, lateral and total, in that order.
+pub const COMPARTMENTS: [&str; 3] = ["medial", "lateral", "total"];
 
 /// The agreement of one predicted curve with the measured one.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -71,6 +74,70 @@ pub fn agreement(
         pk2_error_pct: 100.0 * (pp.pk2 - pm.pk2) / pm.pk2,
         pk1_error_n: pp.pk1 - pm.pk1,
         pk2_error_n: pp.pk2 - pm.pk2,
+    })
+}
+
+/// The agreement of the medial, lateral and total curves.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CompartmentAgreement {
+    /// Medial compartment.
+    pub medial: Agreement,
+    /// Lateral compartment.
+    pub lateral: Agreement,
+    /// Medial + lateral.
+    pub total: Agreement,
+}
+
+/// The stance curves (0–100 % of `start_s..=end_s`) of a predicted series: at `time_s`, the
+/// medial, lateral and total forces (N). Times must increase; frames without a solution are left
+/// out by the caller and bridged linearly.
+pub fn stance_curves(
+    time_s: &[f64],
+    forces_n: [&[f64]; 3],
+    start_s: f64,
+    end_s: f64,
+) -> Result<[StanceCurve; 3], GaitError> {
+    let [m, l, t] = forces_n;
+    Ok([
+        StanceCurve::new(time_s, m, start_s, end_s)?,
+        StanceCurve::new(time_s, l, start_s, end_s)?,
+        StanceCurve::new(time_s, t, start_s, end_s)?,
+    ])
+}
+
+/// The implant's stance curves on the point frames' time base: row `k` is taken at
+/// `(f − 1) / rate_hz` of its nearest frame `f` ([`ImplantForces::nearest_frames`]; the GC4 rows
+/// sit 1/600 s before their frames).
+pub fn implant_curves(
+    implant: &ImplantForces,
+    rate_hz: f64,
+    start_s: f64,
+    end_s: f64,
+) -> Result<[StanceCurve; 3], GaitError> {
+    #[allow(clippy::cast_precision_loss)] // frame numbers are small
+    let time_s: Vec<f64> = implant
+        .nearest_frames(rate_hz)
+        .iter()
+        .map(|&f| (f - 1) as f64 / rate_hz)
+        .collect();
+    stance_curves(
+        &time_s,
+        [&implant.medial_n, &implant.lateral_n, &implant.total_n],
+        start_s,
+        end_s,
+    )
+}
+
+/// Compares predicted and measured medial, lateral and total curves.
+pub fn compartments(
+    predicted: &[StanceCurve; 3],
+    measured: &[StanceCurve; 3],
+    mass_kg: f64,
+) -> Result<CompartmentAgreement, GaitError> {
+    Ok(CompartmentAgreement {
+        medial: agreement(&predicted[0], &measured[0], mass_kg)?,
+        lateral: agreement(&predicted[1], &measured[1], mass_kg)?,
+        total: agreement(&predicted[2], &measured[2], mass_kg)?,
     })
 }
 

@@ -173,6 +173,24 @@ pub enum ForcesError {
         /// Why.
         source: MskError,
     },
+    /// A muscle path cannot be evaluated at a frame.
+    #[error("{}: frame {frame}: muscles: {source}", path.display())]
+    Muscle {
+        /// The trial.
+        path: PathBuf,
+        /// 0-based frame.
+        frame: usize,
+        /// Why (names the muscle).
+        source: crate::muscle::MuscleError,
+    },
+    /// The static optimisation cannot be set up (configuration, strengths).
+    #[error("{}: static optimisation: {source}", path.display())]
+    StaticOpt {
+        /// The trial.
+        path: PathBuf,
+        /// Why.
+        source: crate::static_opt::StaticOptError,
+    },
     /// Newton–Euler failed at a frame (degenerate coordinates).
     #[error("{}: frame {frame}: inverse dynamics: {source}", path.display())]
     Frame {

@@ -22,8 +22,12 @@ use genu_host::trial::DEFAULT_COP_THRESHOLD_N;
 pub enum KneeChoice {
     /// Contact-point superimposition with the generic linear contact-point trajectory.
     Lcp,
-    /// The Feikes 2003 sphere-on-plane mechanism.
+    /// Contact-point superimposition with the sphere-on-plane trajectory: the Feikes 2003
+    /// mechanism solved over 0–100° and fitted with cubics (Zeighami 2018's SPP).
     Spp,
+    /// The Feikes 2003 sphere-on-plane parallel mechanism itself as the knee joint (two
+    /// spheres on planes, ACL, PCL and MCL isometric).
+    SppMechanism,
     /// Contact-point superimposition with a personalised trajectory (`--trajectory`).
     Pcp,
 }
@@ -81,7 +85,13 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 pub fn knee_model(choice: KneeChoice, trajectory: Option<&Path>) -> Result<KneeModel> {
     Ok(match (choice, trajectory) {
         (KneeChoice::Lcp, None) => KneeModel::ContactPoints(LCP),
-        (KneeChoice::Spp, None) => KneeModel::Spp,
+        (KneeChoice::Spp, None) => KneeModel::ContactPoints(
+            genu_host::spp::feikes2003_trajectory()
+                .context("cannot build the SPP trajectory")?
+                .fit
+                .trajectory,
+        ),
+        (KneeChoice::SppMechanism, None) => KneeModel::Spp,
         (KneeChoice::Pcp, Some(path)) => {
             let file = genu_host::trajectory::read_toml(path)
                 .with_context(|| format!("cannot read {}", path.display()))?;
