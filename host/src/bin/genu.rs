@@ -14,6 +14,8 @@ mod forces;
 mod kinematics;
 #[path = "genu/reduce.rs"]
 mod reduce;
+#[path = "genu/validate.rs"]
+mod validate;
 
 use genu_host::contact::{self, ContactConfig, ContactModel, table};
 use genu_host::mesh::LengthUnit;
@@ -95,9 +97,14 @@ enum Command {
     /// Fit the device's reduced knee model from gait2392 on a trial's subject and write the
     /// device configuration (trajectory, reduced model, limits).
     Reduce(reduce::ReduceArgs),
-    /// Knee loads of a gait trial by inverse dynamics (default: JW og3): CSV, .sto and the
-    /// device estimator's input stream (`--stream`).
+    /// Medial and lateral knee contact forces of a gait trial over stance (default: JW og3) by
+    /// static optimisation: CSV and .sto, the inverse-dynamics knee loads and the device
+    /// estimator's input stream (`--stream`).
     Forces(forces::ForcesArgs),
+    /// Contact forces of a trial for several knee models against the instrumented implant's
+    /// measured forces: RMSE, R², peak errors, plots, CSV and .sto (`--json`: one object per
+    /// model).
+    Validate(validate::ValidateArgs),
 }
 
 fn main() -> ExitCode {
@@ -138,6 +145,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Kinematics(args) => kinematics::run(&args),
         Command::Reduce(args) => reduce::run(&args),
         Command::Forces(args) => forces::run(&args),
+        Command::Validate(args) => validate::run(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
         Command::BenchQp {

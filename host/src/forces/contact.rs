@@ -48,15 +48,20 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use super::inverse_dynamics::{ForcesError, GRAVITY_LAB_M_S2, InverseDynamicsOptions, TrialRun};
+use super::inverse_dynamics::{
+    ForcesError, GRAVITY_LAB_M_S2, InverseDynamicsOptions, TrialRun, run_trial,
+};
 use crate::gait::{GaitError, StanceCurve};
 use crate::msk::joint::Constraint;
+use crate::msk::model::KneeModel;
 use crate::msk::model::{ANKLE_ROWS, CONSTRAINT_ROWS, HIP_ROWS, KNEE_ROWS, Model};
 use crate::msk::reference::SegmentKind;
 use crate::msk::segment::Q;
 use crate::msk::segment_inertia::dumas2007;
 use crate::msk::{MskError, inertia};
+use crate::muscle::MuscleError;
 use crate::muscle::{MuscleSet, SEGMENTS};
+use crate::reduce::Leg;
 use crate::stance::Stance;
 use crate::static_opt::{
     FrameInput, MultiplierRow, Role, StaticOptConfig, StaticOptError, StaticOptimisation,
@@ -400,5 +405,45 @@ pub fn contact_forces(
     Ok(ContactForces {
         frames,
         muscles: muscles.units.iter().map(|u| u.name.clone()).collect(),
+    })
+}
+
+/// Everything [`run`] computed.
+#[derive(Debug, Clone)]
+pub struct ForcesRun {
+    /// Kinematics and inverse dynamics.
+    pub trial: TrialRun,
+    /// The units that could not be built and were left out (each names the muscle and why).
+    pub skipped_muscles: Vec<MuscleError>,
+    /// The contact forces of every stance frame.
+    pub contact: ContactForces,
+}
+
+/// The whole pipeline on the C3D at `path` ([`run_trial`], then the muscles of `osim` on the
+/// leg's reference pose, [`Leg::from_markers`], then [`contact_forces`]). A unit that cannot be
+/// built is left out and reported; `progress(stage, done)` with stage 0 for the kinematics
+/// frames and 1 for the static-optimisation frames.
+pub fn run(
+    path: &std::path::Path,
+    knee: KneeModel,
+    osim: &crate::osim::Model,
+    options: &InverseDynamicsOptions,
+    config: StaticOptConfig,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<ForcesRun, ForcesError> {
+    let trial = run_trial(path, knee, options, |done| progress(0, done))?;
+    let leg = Leg::from_markers(osim, &trial.trial.markers, options.side).map_err(|source| {
+        ForcesError::MuscleModel {
+            path: path.to_path_buf(),
+            source: Box::new(source),
+        }
+    })?;
+    let contact = contact_forces(&trial, &leg.muscles, options, config, |done| {
+        progress(1, done)
+    })?;
+    Ok(ForcesRun {
+        trial,
+        skipped_muscles: leg.skipped,
+        contact,
     })
 }

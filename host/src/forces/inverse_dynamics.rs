@@ -183,6 +183,14 @@ pub enum ForcesError {
         /// Why (names the muscle).
         source: crate::muscle::MuscleError,
     },
+    /// The muscle model cannot be placed on the leg.
+    #[error("{}: muscle model: {source}", path.display())]
+    MuscleModel {
+        /// The trial.
+        path: PathBuf,
+        /// Why.
+        source: Box<crate::reduce::ReduceError>,
+    },
     /// The static optimisation cannot be set up (configuration, strengths).
     #[error("{}: static optimisation: {source}", path.display())]
     StaticOpt {

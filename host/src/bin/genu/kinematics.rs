@@ -32,6 +32,18 @@ pub enum KneeChoice {
     Pcp,
 }
 
+impl KneeChoice {
+    /// The name used in outputs (`lcp`, `spp`, `spp-mechanism`, `pcp`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lcp => "lcp",
+            Self::Spp => "spp",
+            Self::SppMechanism => "spp-mechanism",
+            Self::Pcp => "pcp",
+        }
+    }
+}
+
 /// The leg.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SideChoice {

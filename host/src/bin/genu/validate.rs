@@ -1,0 +1,296 @@
+//! `genu validate`: the contact forces of a trial for several knee models (LCP, SPP, and PCP with
+//! `--trajectory`) against the instrumented implant's measured forces over stance: RMSE (N, BW),
+//! R², peak errors per compartment (`genu_host::validate`), the model-to-model peak
+//! differences, a PNG and an SVG plot per model, and every output as CSV and `.sto`. `--json`
+//! prints one object per knee model (keys fixed by issue 5).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use genu_host::gait::StanceCurve;
+use genu_host::implant::{body_weight_n, read_implant_csv};
+use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
+use genu_host::sto::{Table, write_sto};
+use genu_host::validate::{COMPARTMENTS, CompartmentAgreement, compartments, implant_curves};
+
+use crate::forces::{DEFAULT_TRIAL, ModelArgs, contact_summary, run_pipeline, write_forces};
+use crate::kinematics::KneeChoice;
+
+/// The implant forces of the default trial (in the data directory).
+pub const DEFAULT_IMPLANT: &str = "gc4-jw/jw_ngait_og3_knee_forces.csv";
+
+/// The arguments of `genu validate`.
+#[derive(Debug, clap::Args)]
+pub struct ValidateArgs {
+    /// The C3D trial (Grand Challenge marker set). Default: JW's og3 in the data directory.
+    trial: Option<PathBuf>,
+    /// The implant's measured forces of the same trial (GC4 CSV). Default: JW og3's, when the
+    /// trial is the default one.
+    #[arg(long, value_name = "CSV")]
+    implant_forces: Option<PathBuf>,
+    /// Knee models to run (comma-separated). Default: lcp,spp, and pcp with `--trajectory`.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "MODELS")]
+    knee: Vec<KneeChoice>,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Output directory (created if needed). Default: the current directory.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Print the JSON summary on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn agreement_json(a: &genu_host::validate::Agreement) -> serde_json::Value {
+    serde_json::json!({
+        "rmse_n": a.rmse_n,
+        "rmse_bw": a.rmse_bw,
+        "r2": a.r2,
+        "determination": a.determination,
+        "pk1_error_pct": a.pk1_error_pct,
+        "pk2_error_pct": a.pk2_error_pct,
+        "pk1_error_n": a.pk1_error_n,
+        "pk2_error_n": a.pk2_error_n,
+    })
+}
+
+/// The 0–100 % grid of a stance curve.
+fn percent() -> Vec<f64> {
+    #[allow(clippy::cast_precision_loss)] // 0..=100
+    let grid = (0..genu_host::gait::STANCE_POINTS)
+        .map(|i| i as f64)
+        .collect();
+    grid
+}
+
+/// One model's plot: predicted (solid) and measured (dashed) medial, lateral and total in BW
+/// over % stance, pk1 and pk2 marked.
+fn plot_model(
+    path: &Path,
+    title: &str,
+    predicted: &[StanceCurve; 3],
+    measured: &[StanceCurve; 3],
+    mass_kg: f64,
+) -> Result<()> {
+    let colours = [MEDIAL_COLOUR, LATERAL_COLOUR, TOTAL_COLOUR];
+    let mut series = Vec::new();
+    for (i, name) in COMPARTMENTS.iter().enumerate() {
+        let p = predicted[i].in_bw(mass_kg).values;
+        let m = measured[i].in_bw(mass_kg).values;
+        series.push(Series::new(*name, percent(), p, colours[i]).with_peaks(Peaks::Halves));
+        series.push(Series::new(format!("{name} (implant)"), percent(), m, colours[i]).dashed());
+    }
+    plot::force_curves(&series, "stance (%)", "contact force (BW)", title, path)
+        .with_context(|| format!("cannot draw {}", path.display()))
+}
+
+/// Writes the stance curves of one model with the measured ones: `<stem>_<model>_stance.csv`
+/// and `.sto` (the `.sto` time column is the time within stance, s).
+fn write_curves(
+    dir: &Path,
+    stem: &str,
+    predicted: &[StanceCurve; 3],
+    measured: &[StanceCurve; 3],
+    mass_kg: f64,
+) -> Result<[PathBuf; 2]> {
+    let bw = body_weight_n(mass_kg);
+    let mut labels = vec!["stance_pct".to_owned()];
+    let mut columns = vec![percent()];
+    for (i, name) in COMPARTMENTS.iter().enumerate() {
+        for (kind, c) in [("predicted", &predicted[i]), ("measured", &measured[i])] {
+            labels.push(format!("{name}_{kind}_n"));
+            columns.push(c.values.clone());
+            labels.push(format!("{name}_{kind}_bw"));
+            columns.push(c.values.iter().map(|v| v / bw).collect());
+        }
+    }
+    let csv = dir.join(format!("{stem}_stance.csv"));
+    let mut w = std::io::BufWriter::new(
+        std::fs::File::create(&csv).with_context(|| format!("cannot create {}", csv.display()))?,
+    );
+    writeln!(w, "{}", labels.join(","))?;
+    for k in 0..columns[0].len() {
+        let cells: Vec<String> = columns.iter().map(|c| format!("{:.6}", c[k])).collect();
+        writeln!(w, "{}", cells.join(","))?;
+    }
+    w.flush()
+        .with_context(|| format!("cannot write {}", csv.display()))?;
+    let duration = predicted[0].duration_s;
+    let mut sto_labels = vec!["time".to_owned()];
+    sto_labels.extend(labels.iter().cloned());
+    let mut sto_columns = vec![columns[0].iter().map(|p| p / 100.0 * duration).collect()];
+    sto_columns.extend(columns);
+    let sto = dir.join(format!("{stem}_stance.sto"));
+    let table = Table::new(
+        format!("{stem} contact forces over stance (genu validate)"),
+        sto_labels,
+        sto_columns,
+    )?;
+    write_sto(&sto, &table).with_context(|| format!("cannot write {}", sto.display()))?;
+    Ok([csv, sto])
+}
+
+/// Runs `genu validate`.
+pub fn run(args: &ValidateArgs) -> Result<()> {
+    let data = genu_host::data::data_dir();
+    let trial = args
+        .trial
+        .clone()
+        .unwrap_or_else(|| data.join(DEFAULT_TRIAL));
+    let implant_path = match (&args.implant_forces, &args.trial) {
+        (Some(p), _) => p.clone(),
+        (None, None) => data.join(DEFAULT_IMPLANT),
+        (None, Some(_)) => anyhow::bail!("--implant-forces CSV is needed with a given trial"),
+    };
+    let implant = read_implant_csv(&implant_path)
+        .with_context(|| format!("cannot read {}", implant_path.display()))?;
+    let mut knees = args.knee.clone();
+    if knees.is_empty() {
+        knees = vec![KneeChoice::Lcp, KneeChoice::Spp];
+        if args.model.trajectory.is_some() {
+            knees.push(KneeChoice::Pcp);
+        }
+    }
+    let mass_kg = args.model.mass_kg;
+    let osim = args.model.osim()?;
+    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let stem = trial
+        .file_stem()
+        .map_or("trial".into(), |s| s.to_string_lossy().into_owned());
+    let bw = body_weight_n(mass_kg);
+
+    let mut summary = serde_json::Map::new();
+    let mut peaks: Vec<(&'static str, [genu_host::gait::Peaks; 3])> = Vec::new();
+    let mut table_rows = Vec::new();
+    let mut written = Vec::new();
+    for knee in knees {
+        let name = knee.name();
+        let forces = run_pipeline(&trial, knee, &args.model, &osim)?;
+        let stance = &forces.trial.dynamics.stance;
+        let measured = implant_curves(
+            &implant,
+            forces.trial.trial.rate_hz(),
+            stance.start_s,
+            stance.end_s,
+        )
+        .with_context(|| format!("{}: implant over stance", implant_path.display()))?;
+        let predicted = forces
+            .contact
+            .stance_curves(stance)
+            .with_context(|| format!("{name}: too few solved frames for a stance curve"))?;
+        let a: CompartmentAgreement = compartments(&predicted, &measured, mass_kg)?;
+        let model_stem = format!("{stem}_{name}");
+        written.extend(write_forces(&dir, &model_stem, &forces, mass_kg)?);
+        written.extend(write_curves(
+            &dir,
+            &model_stem,
+            &predicted,
+            &measured,
+            mass_kg,
+        )?);
+        for ext in ["png", "svg"] {
+            let path = dir.join(format!("{model_stem}_validation.{ext}"));
+            plot_model(
+                &path,
+                &format!("{stem}: {name} knee vs implant"),
+                &predicted,
+                &measured,
+                mass_kg,
+            )?;
+            written.push(path);
+        }
+        let c = contact_summary(&forces, mass_kg);
+        summary.insert(
+            name.to_owned(),
+            serde_json::json!({
+                "medial": agreement_json(&a.medial),
+                "lateral": agreement_json(&a.lateral),
+                "total": agreement_json(&a.total),
+                "frames": c["frames"],
+                "frames_solved": c["frames_solved"],
+                "max_equilibrium_residual": c["max_equilibrium_residual"],
+                "peaks": c["peaks"],
+            }),
+        );
+        for (compartment, x) in COMPARTMENTS.iter().zip([a.medial, a.lateral, a.total]) {
+            table_rows.push((name, *compartment, x));
+        }
+        peaks.push((name, predicted.clone().map(|c| c.peaks())));
+    }
+    // Model-to-model peak differences (BW), every pair against the first model.
+    if let Some((first, base)) = peaks.first().copied() {
+        let mut diffs = serde_json::Map::new();
+        for (name, p) in &peaks[1..] {
+            let mut o = serde_json::Map::new();
+            for (i, compartment) in COMPARTMENTS.iter().enumerate() {
+                o.insert(
+                    format!("{compartment}_pk1_bw"),
+                    ((p[i].pk1 - base[i].pk1) / bw).into(),
+                );
+                o.insert(
+                    format!("{compartment}_pk2_bw"),
+                    ((p[i].pk2 - base[i].pk2) / bw).into(),
+                );
+            }
+            diffs.insert(
+                format!("{name}_minus_{first}"),
+                serde_json::Value::Object(o),
+            );
+        }
+        summary.insert(
+            "model_differences".to_owned(),
+            serde_json::Value::Object(diffs),
+        );
+    }
+    let csv = dir.join(format!("{stem}_validation.csv"));
+    let mut w = std::io::BufWriter::new(
+        std::fs::File::create(&csv).with_context(|| format!("cannot create {}", csv.display()))?,
+    );
+    writeln!(
+        w,
+        "model,compartment,rmse_n,rmse_bw,r2,determination,pk1_error_pct,pk2_error_pct,pk1_error_n,pk2_error_n"
+    )?;
+    for (model, compartment, x) in &table_rows {
+        writeln!(
+            w,
+            "{model},{compartment},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            x.rmse_n,
+            x.rmse_bw,
+            x.r2,
+            x.determination,
+            x.pk1_error_pct,
+            x.pk2_error_pct,
+            x.pk1_error_n,
+            x.pk2_error_n
+        )?;
+    }
+    w.flush()
+        .with_context(|| format!("cannot write {}", csv.display()))?;
+    written.push(csv);
+
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::Value::Object(summary))?
+        );
+    } else {
+        println!(
+            "{}: {} kg ({bw:.1} N); RMSE and peak errors over stance against {}",
+            trial.display(),
+            mass_kg,
+            implant_path.display()
+        );
+        for (model, compartment, x) in &table_rows {
+            println!(
+                "{model:>14} {compartment:>7}: RMSE {:6.1} N = {:.3} BW, R² {:.3}, pk1 {:+6.1} %, pk2 {:+6.1} %",
+                x.rmse_n, x.rmse_bw, x.r2, x.pk1_error_pct, x.pk2_error_pct
+            );
+        }
+        for p in &written {
+            println!("-> {}", p.display());
+        }
+    }
+    Ok(())
+}
