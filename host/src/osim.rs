@@ -7,6 +7,9 @@
 //!   (max isometric force, optimal fibre length, tendon slack length, pennation, [`PathPoint`]s).
 //! - [`Function`] and [`Spline`]: the functions of coordinates that transform axes and moving
 //!   path points use, with OpenSim's spline evaluation.
+//! - [`external_loads`]: ExternalLoads documents (which body a force-plate column set acts on)
+//!   and their rows as wrenches; [`generalised_forces`]: a joint load as OpenSim's generalised
+//!   forces of the joint's coordinates.
 //! - [`markers`]: marker sets (model markers in body frames); [`kinematics`]: body frames in
 //!   the ground at given (or default) coordinate values; [`scale`]: ScaleTool-style scaling to a
 //!   subject.
@@ -28,9 +31,11 @@
 //! OpenSim 4 (document version < 40000: joints inside bodies) are refused with a clear error.
 
 mod body;
+pub mod external_loads;
 mod fields;
 mod frame;
 mod function;
+pub mod generalised_forces;
 mod joint;
 pub mod kinematics;
 pub mod markers;

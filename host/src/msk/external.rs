@@ -126,6 +126,16 @@ impl Wrench {
         })
     }
 
+    /// The opposite load at the same point (action and reaction): what a segment exerts back
+    /// on the neighbour that applies `self` to it.
+    pub fn opposite(&self) -> Self {
+        Self {
+            force_n: -self.force_n,
+            point_m: self.point_m,
+            moment_nm: -self.moment_nm,
+        }
+    }
+
     /// The generalised force on the segment at `q` (12 entries): `N(n)ᵀ F + R_M(M)` (module
     /// docs). Fails when `q` is degenerate.
     pub fn generalised_force(&self, q: &Q) -> Result<SVector<f64, 12>, MskError> {

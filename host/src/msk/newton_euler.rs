@@ -31,6 +31,12 @@
 //!   on the left.
 //!
 //! The knee force is `F_P` (thigh on shank) on the tibia axes.
+//!
+//! # Up the chain ([`chain_wrenches`])
+//! The same step, repeated from the ground up: foot (loaded by the ground reaction), shank
+//! (loaded by the opposite of the ankle wrench), thigh (by the opposite of the knee wrench). The
+//! thigh's `(F_P, M_P)` is the load of the pelvis on the thigh at the hip centre: the net
+//! internal hip force and moment. [`knee_loads`] is the two-segment chain.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -122,7 +128,36 @@ pub struct KneeLoads {
     pub rotation_nm: f64,
 }
 
-/// Newton–Euler from the foot (loaded by `ground`) up to the knee (module docs).
+/// Newton–Euler up a chain of segments given distal first (foot, shank, thigh): the first is
+/// loaded by `external` (the ground reaction), each next one by the opposite of the previous
+/// one's proximal wrench at the same point. Returns every segment's proximal wrench
+/// ([`proximal_wrench`]: the load of its proximal neighbour on it, at its `r_P`), in chain
+/// order: for foot, shank, thigh the ankle, knee and hip loads. An empty chain is an error.
+pub fn chain_wrenches(
+    chain: &[SegmentMotion<'_>],
+    external: &[Wrench],
+    gravity_m_s2: &Vector3<f64>,
+) -> Result<Vec<Wrench>, MskError> {
+    if chain.is_empty() {
+        return Err(MskError::LengthMismatch {
+            what: "segment chain",
+            found: 0,
+            expected: 1,
+        });
+    }
+    let mut wrenches: Vec<Wrench> = Vec::with_capacity(chain.len());
+    for segment in chain {
+        let wrench = match wrenches.last() {
+            None => proximal_wrench(segment, external, gravity_m_s2)?,
+            Some(previous) => proximal_wrench(segment, &[previous.opposite()], gravity_m_s2)?,
+        };
+        wrenches.push(wrench);
+    }
+    Ok(wrenches)
+}
+
+/// Newton–Euler from the foot (loaded by `ground`) up to the knee (module docs): the shank's
+/// wrench of [`chain_wrenches`] over (foot, shank), in the tibia frame.
 pub fn knee_loads(
     foot: &SegmentMotion<'_>,
     shank: &SegmentMotion<'_>,
@@ -130,13 +165,12 @@ pub fn knee_loads(
     gravity_m_s2: &Vector3<f64>,
     side: Side,
 ) -> Result<KneeLoads, MskError> {
-    let ankle = proximal_wrench(foot, ground, gravity_m_s2)?;
-    let on_shank = Wrench {
-        force_n: -ankle.force_n,
-        point_m: ankle.point_m,
-        moment_nm: -ankle.moment_nm,
-    };
-    let knee = proximal_wrench(shank, &[on_shank], gravity_m_s2)?;
+    let chain = chain_wrenches(&[*foot, *shank], ground, gravity_m_s2)?;
+    let knee = chain.last().copied().ok_or(MskError::LengthMismatch {
+        what: "segment chain",
+        found: 0,
+        expected: 2,
+    })?;
     let rot: Matrix3<f64> = *shank.q.frame()?.rotation.to_rotation_matrix().matrix();
     let force_tibia_n = rot.transpose() * knee.force_n;
     let m = rot.transpose() * -knee.moment_nm;
@@ -271,6 +305,82 @@ mod tests {
             let weight = (si.mass_kg() + fi.mass_kg()) * g;
             assert!((loads.force_tibia_n + ground.force_n + weight).norm() < 1e-10);
         }
+    }
+
+    #[test]
+    fn static_leg_hip_loads_by_hand() {
+        // Thigh (0.4 m) above the standing leg: hip (0, 0.9, 0.1), knee (0, 0.5, 0.1), ankle
+        // (0, 0.1, 0.1); every SCS is parallel to the lab, so CoM offsets from the hip are the
+        // SCS offsets (all r_P share the hip's x and z).
+        let (shank, foot, sp, fp) = standing();
+        let tp = SegmentParameters::new(
+            0.4,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_2,
+        )
+        .unwrap();
+        let thigh = Q::from_frame(
+            &Isometry3::from_parts(Translation3::new(0.0, 0.9, 0.1), UnitQuaternion::identity()),
+            &tp,
+        );
+        assert!((thigh.r_d_m() - shank.r_p_m()).norm() < 1e-15);
+        let body = |m: f64, c: [f64; 3]| {
+            InertialParameters::new(m, Vector3::from(c), Matrix3::identity() * 0.05).unwrap()
+        };
+        let (ti, si, fi) = (
+            body(8.0, [0.01, -0.17, 0.02]),
+            body(3.5, [-0.02, -0.16, 0.0]),
+            body(1.0, [0.06, -0.03, 0.005]),
+        );
+        let zero = Q(nalgebra::SVector::zeros());
+        let motion = |q, p, i| SegmentMotion {
+            q,
+            q_dot: &zero,
+            q_ddot: &zero,
+            params: p,
+            inertia: i,
+        };
+        let chain = [
+            motion(&foot, &fp, &fi),
+            motion(&shank, &sp, &si),
+            motion(&thigh, &tp, &ti),
+        ];
+        let ground = Wrench {
+            force_n: Vector3::new(30.0, 700.0, 15.0),
+            point_m: Vector3::new(0.04, 0.0, 0.08),
+            moment_nm: Vector3::new(0.0, 2.0, 0.0),
+        };
+        let g = Vector3::new(0.0, -9.81, 0.0);
+        let w = chain_wrenches(&chain, &[ground], &g).unwrap();
+        assert_eq!(w.len(), 3);
+        let hip = w[2];
+        assert_eq!(hip.point_m, thigh.r_p_m());
+        // By hand. Ground reaction about the hip, r = (0.04, −0.9, −0.02):
+        //   r × F = (−0.9·15 + 0.02·700, −0.02·30 − 0.04·15, 0.04·700 + 0.9·30) = (0.5, −1.2, 55),
+        //   plus the free moment (0, 2, 0): (0.5, 0.8, 55).
+        // Weights (0, −m g, 0) at offsets (dx, ·, dz): (m g dz, 0, −m g dx), summed:
+        //   g (8·0.02 + 1·0.005) = 9.81·0.165 = 1.61865; −g (8·0.01 − 3.5·0.02 + 1·0.06) = −0.6867.
+        // The pelvis balances them: M_hip = −(2.11865, 0.8, 54.3133),
+        // F_hip = −(F + Σ m g) = −(30, 700 − 12.5·9.81, 15) = (−30, −577.375, −15).
+        let expected_m = Vector3::new(-2.11865, -0.8, -54.3133);
+        let expected_f = Vector3::new(-30.0, -577.375, -15.0);
+        assert!((hip.moment_nm - expected_m).norm() < 1e-9, "{hip:?}");
+        assert!((hip.force_n - expected_f).norm() < 1e-9, "{hip:?}");
+        // The chain's knee is knee_loads' knee, bit for bit (the same operations).
+        let knee = knee_loads(&chain[0], &chain[1], &[ground], &g, Side::Right).unwrap();
+        let rot: Matrix3<f64> = *shank
+            .frame()
+            .unwrap()
+            .rotation
+            .to_rotation_matrix()
+            .matrix();
+        assert_eq!(knee.force_tibia_n, rot.transpose() * w[1].force_n);
+        assert_eq!(
+            knee.external_moment_tibia_nm,
+            rot.transpose() * -w[1].moment_nm
+        );
+        assert!(chain_wrenches(&[], &[ground], &g).is_err());
     }
 
     #[test]

@@ -35,10 +35,13 @@
 //! the right) is medial, so the mirror image flips the sign of `z` in the CoM and of the
 //! products `I_xz`, `I_yz`.
 //!
+//! [`in_scs`] and [`composite`] bring other tables (an OpenSim model's bodies) into the same
+//! SCS, for comparisons with models that use their own inertias.
+//!
 //! The values below are transcribed from the paper's table of adjusted parameters (male and
 //! female); each row cites it.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 
 use super::MskError;
 use super::inertia::InertialParameters;
@@ -212,6 +215,49 @@ pub fn dumas2007(
     )
 }
 
+/// A body's inertial parameters given in its own frame (mass, centre of mass, inertia about the
+/// centre of mass, e.g. an OpenSim body's) in a segment's SCS, with `scs_from_body` the body
+/// frame in the SCS: `r_C = X r_C,body`, `I_C = R I_body Rᵀ`.
+pub fn in_scs(
+    mass_kg: f64,
+    com_body_m: &Vector3<f64>,
+    inertia_body_kg_m2: &Matrix3<f64>,
+    scs_from_body: &Isometry3<f64>,
+) -> Result<InertialParameters, MskError> {
+    let r = scs_from_body.rotation.to_rotation_matrix();
+    InertialParameters::new(
+        mass_kg,
+        (scs_from_body * Point3::from(*com_body_m)).coords,
+        r.matrix() * inertia_body_kg_m2 * r.matrix().transpose(),
+    )
+}
+
+/// The rigid union of bodies given in the same SCS (e.g. a foot of talus, calcaneus and toes):
+/// masses add, the centre of mass is the mass-weighted mean, inertias move to it by the
+/// parallel-axis theorem `I += m (|d|² E₃ − d dᵀ)`. An empty list is an error.
+pub fn composite(parts: &[InertialParameters]) -> Result<InertialParameters, MskError> {
+    let mass_kg: f64 = parts.iter().map(InertialParameters::mass_kg).sum();
+    if parts.is_empty() {
+        return Err(MskError::BadInertia {
+            reason: "a composite of no bodies",
+        });
+    }
+    let com = parts
+        .iter()
+        .map(|p| p.com_scs_m() * p.mass_kg())
+        .sum::<Vector3<f64>>()
+        / mass_kg;
+    let inertia = parts
+        .iter()
+        .map(|p| {
+            let d = p.com_scs_m() - com;
+            p.inertia_com_kg_m2()
+                + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * p.mass_kg()
+        })
+        .sum::<Matrix3<f64>>();
+    InertialParameters::new(mass_kg, com, inertia)
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -274,6 +320,46 @@ mod tests {
         let s = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
         assert!((s * r.com_scs_m() - l.com_scs_m()).norm() < 1e-15);
         assert!((s * r.inertia_com_kg_m2() * s - l.inertia_com_kg_m2()).norm() < 1e-15);
+    }
+
+    #[test]
+    fn composite_of_two_halves_is_the_whole() {
+        // A uniform rod of 2 kg and length 0.4 m along Y (about its centre, I_xx = I_zz =
+        // m L²/12) equals its two 0.2 m halves, each m/2 with (m/2)(L/2)²/12, at ±L/4.
+        let (m, l) = (2.0, 0.4);
+        let rod = |m: f64, l: f64, y: f64| {
+            let i = m * l * l / 12.0;
+            InertialParameters::new(
+                m,
+                Vector3::new(0.0, y, 0.0),
+                Matrix3::from_diagonal(&Vector3::new(i, 1e-9, i)),
+            )
+            .unwrap()
+        };
+        let whole = composite(&[rod(m / 2.0, l / 2.0, -0.1), rod(m / 2.0, l / 2.0, -0.3)]).unwrap();
+        let expected = rod(m, l, -0.2);
+        assert!((whole.mass_kg() - 2.0).abs() < 1e-15);
+        assert!((whole.com_scs_m() - expected.com_scs_m()).norm() < 1e-15);
+        assert!(
+            (whole.inertia_com_kg_m2() - expected.inertia_com_kg_m2()).amax() < 1e-8,
+            "{whole:?}"
+        );
+        assert!(composite(&[]).is_err());
+        // A body frame rotated 90° about Z and shifted: its x axis is the SCS's y.
+        let x = Isometry3::new(
+            Vector3::new(0.0, -0.1, 0.0),
+            Vector3::z() * std::f64::consts::FRAC_PI_2,
+        );
+        let b = in_scs(
+            1.0,
+            &Vector3::new(0.2, 0.0, 0.0),
+            &Matrix3::from_diagonal(&Vector3::new(0.01, 0.02, 0.03)),
+            &x,
+        )
+        .unwrap();
+        assert!((b.com_scs_m() - Vector3::new(0.0, 0.1, 0.0)).norm() < 1e-15);
+        let i = b.inertia_com_kg_m2();
+        assert!((i[(0, 0)] - 0.02).abs() < 1e-15 && (i[(1, 1)] - 0.01).abs() < 1e-15);
     }
 
     #[test]
