@@ -40,6 +40,38 @@ fn jw_og3_forces_outputs_and_stream() {
     assert_eq!(csv.lines().count(), 292);
     let sto = genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_knee_loads.sto")).unwrap();
     assert_eq!(sto.labels[0], "time");
+    // The contact forces over stance: the columns, one row per stance frame, all solved.
+    let forces = std::fs::read_to_string(dir.path().join("jw_ngait_og3_forces.csv")).unwrap();
+    let mut lines = forces.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "time_s,stance_pct,medial_n,lateral_n,total_n,medial_bw,lateral_bw,total_bw,mr,kam_nm,kfm_nm,status"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 87);
+    assert!(rows.iter().all(|r| r.len() == 12 && r[11] == "solved"));
+    let bw = 66.7 * 9.81;
+    for r in &rows {
+        let v: Vec<f64> = r[..11].iter().map(|c| c.parse().unwrap()).collect();
+        assert!(
+            (v[2] + v[3] - v[4]).abs() < 1e-5,
+            "total = medial + lateral"
+        );
+        assert!((v[4] / bw - v[7]).abs() < 1e-5, "total in BW");
+        assert!((v[8] - v[2] / v[4]).abs() < 1e-5, "MR");
+    }
+    assert_eq!(json["contact"]["frames_solved"], 87);
+    assert!(
+        json["contact"]["max_equilibrium_residual"]
+            .as_f64()
+            .unwrap()
+            <= 1e-6
+    );
+    let sto = genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_forces.sto")).unwrap();
+    assert_eq!(sto.labels[0], "time");
+    let muscles =
+        genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_muscle_forces.sto")).unwrap();
+    assert_eq!(muscles.labels.len(), 44, "time and the 43 units");
     let rows = genu_host::stream::read(&stream).unwrap();
     assert_eq!(rows.len(), 291);
     let fixture =

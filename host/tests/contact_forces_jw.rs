@@ -137,3 +137,95 @@ fn jw_og3_contact_forces_against_the_implant() {
         );
     }
 }
+
+/// Bad input: a muscle whose points cannot be scaled is left out with a message naming it (the
+/// trial is still computed), and a muscle set that cannot balance some frames (no knee flexor)
+/// flags exactly those frames, each error naming its frame, while the others solve.
+#[test]
+fn jw_og3_unscalable_muscle_and_infeasible_frames() {
+    let c3d = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
+    let osim = genu_host::data_or_skip!("gait2392/gait2392_thelen2003muscle.osim");
+    let options = InverseDynamicsOptions::jw();
+    let run = run_trial(&c3d, KneeModel::ContactPoints(LCP), &options, |_| {}).unwrap();
+    let mut model = genu_host::osim::read(&osim).unwrap();
+
+    // semimem_r's origin moved to the torso, which no segment map covers.
+    let semimem = model
+        .muscles
+        .iter_mut()
+        .find(|m| m.name == "semimem_r")
+        .unwrap();
+    semimem.path[0].frame.body = "torso".to_owned();
+    let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right).unwrap();
+    assert_eq!(leg.skipped.len(), 1);
+    let text = leg.skipped[0].to_string();
+    assert!(
+        text.contains("semimem_r") && text.contains("torso") && text.contains("cannot be scaled"),
+        "{text}"
+    );
+    assert_eq!(leg.muscles.units.len(), 42);
+    let forces = contact_forces(
+        &run,
+        &leg.muscles,
+        &options,
+        StaticOptConfig::default(),
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(
+        forces.frames_solved(),
+        forces.frames.len(),
+        "the others carry the trial"
+    );
+
+    // Without any knee flexor, the frames whose knee needs an internal flexion moment cannot
+    // balance: only the muscles act along the knee's one degree of freedom.
+    let flexors = [
+        "semimem_r",
+        "semiten_r",
+        "bifemlh_r",
+        "bifemsh_r",
+        "grac_r",
+        "sar_r",
+        "med_gas_r",
+        "lat_gas_r",
+    ];
+    let mut muscles = Leg::from_markers(
+        &genu_host::osim::read(&osim).unwrap(),
+        &run.trial.markers,
+        Side::Right,
+    )
+    .unwrap()
+    .muscles;
+    muscles
+        .units
+        .retain(|u| !flexors.contains(&u.name.as_str()));
+    assert_eq!(muscles.units.len(), 35);
+    let forces =
+        contact_forces(&run, &muscles, &options, StaticOptConfig::default(), |_| {}).unwrap();
+    let failed: Vec<_> = forces
+        .frames
+        .iter()
+        .filter_map(|f| f.outcome.as_ref().err().map(|e| (f.frame, e)))
+        .collect();
+    eprintln!(
+        "without knee flexors: {} of {} stance frames fail, e.g. {}",
+        failed.len(),
+        forces.frames.len(),
+        failed
+            .first()
+            .map(|(_, e)| e.to_string())
+            .unwrap_or_default()
+    );
+    assert!(!failed.is_empty() && forces.frames_solved() > 0);
+    for (frame, e) in &failed {
+        let text = e.to_string();
+        assert!(text.contains(&format!("frame {frame}:")), "{text}");
+        assert!(
+            matches!(e.status(), "infeasible" | "not_converged"),
+            "{}",
+            e.status()
+        );
+    }
+    assert!(forces.max_equilibrium_residual() <= 1e-6);
+}

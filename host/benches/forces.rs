@@ -1,0 +1,84 @@
+//! The whole contact-force pipeline on JW og3 (issue 5: aim ≤ 2 s, release, single thread):
+//! C3D read, path (a) kinematics of the 291 frames, consistent derivatives, inverse dynamics,
+//! gait2392 on the leg and the static optimisation of the 87 stance frames
+//! (`genu_host::forces::contact::run`); and the static optimisation alone on og3's own stance
+//! frames (per-frame time = reported time / 87). Needs the data (`GENU_DATA`); prints a line and
+//! does nothing without it.
+//!
+//! Run with `cargo bench -p genu-host --bench forces -- --warm-up-time 1 --measurement-time 10`.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use genu_core::contact::LCP;
+use genu_host::forces::contact::{DYNAMIC_COORDINATES, frame_inputs, multiplier_rows, run};
+use genu_host::forces::{InverseDynamicsOptions, run_trial};
+use genu_host::msk::joint_centre::Side;
+use genu_host::msk::model::KneeModel;
+use genu_host::reduce::Leg;
+use genu_host::static_opt::{StaticOptConfig, StaticOptimisation};
+
+fn bench(c: &mut Criterion) {
+    let data = genu_host::data::data_dir();
+    let (c3d, osim) = (
+        data.join("gc4-jw/jw_ngait_og3.c3d"),
+        data.join("gait2392/gait2392_thelen2003muscle.osim"),
+    );
+    if !(c3d.exists() && osim.exists()) {
+        eprintln!(
+            "forces bench: {} not found, nothing measured",
+            c3d.display()
+        );
+        return;
+    }
+    let osim = genu_host::osim::read(&osim).unwrap();
+    let options = InverseDynamicsOptions::jw();
+    let mut group = c.benchmark_group("forces");
+    group.sample_size(10);
+    group.bench_function("og3 pipeline (kinematics, inverse dynamics, SO)", |b| {
+        b.iter(|| {
+            let r = run(
+                &c3d,
+                KneeModel::ContactPoints(LCP),
+                &osim,
+                &options,
+                StaticOptConfig::default(),
+                |_, _| {},
+            )
+            .unwrap();
+            black_box(r.contact.frames_solved())
+        });
+    });
+    let trial = run_trial(&c3d, KneeModel::ContactPoints(LCP), &options, |_| {}).unwrap();
+    let leg = Leg::from_markers(&osim, &trial.trial.markers, Side::Right).unwrap();
+    let inputs = frame_inputs(&trial, &leg.muscles, &options).unwrap();
+    let rows = multiplier_rows(&trial.model);
+    let strengths: Vec<f64> = leg
+        .muscles
+        .units
+        .iter()
+        .map(|u| u.max_isometric_force_n)
+        .collect();
+    group.bench_function(
+        format!("static optimisation of the {} stance frames", inputs.len()),
+        |b| {
+            b.iter(|| {
+                let mut so = StaticOptimisation::new(
+                    StaticOptConfig::default(),
+                    &strengths,
+                    &rows,
+                    DYNAMIC_COORDINATES,
+                )
+                .unwrap();
+                for (frame, input) in &inputs {
+                    black_box(so.solve_frame(*frame, input).unwrap());
+                }
+            });
+        },
+    );
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
