@@ -14,6 +14,12 @@ use genu_host::reduce::Leg;
 use genu_host::static_opt::StaticOptConfig;
 use genu_host::validate::{CompartmentAgreement, compartments, implant_curves};
 
+/// The default static optimisation of JW's stance with `muscles`.
+fn static_optimisation(run: &TrialRun, muscles: &genu_host::muscle::MuscleSet) -> ContactForces {
+    let options = InverseDynamicsOptions::jw();
+    contact_forces(run, muscles, &options, StaticOptConfig::default(), |_| {}).unwrap()
+}
+
 fn solve(knee: KneeModel) -> Option<(TrialRun, ContactForces, CompartmentAgreement)> {
     let c3d = genu_host::data::require(module_path!(), "gc4-jw/jw_ngait_og3.c3d")?;
     let csv = genu_host::data::require(module_path!(), "gc4-jw/jw_ngait_og3_knee_forces.csv")?;
@@ -24,14 +30,7 @@ fn solve(knee: KneeModel) -> Option<(TrialRun, ContactForces, CompartmentAgreeme
     let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right).unwrap();
     assert!(leg.skipped.is_empty(), "{:?}", leg.skipped);
     assert_eq!(leg.muscles.units.len(), 43, "gait2392's right leg");
-    let forces = contact_forces(
-        &run,
-        &leg.muscles,
-        &options,
-        StaticOptConfig::default(),
-        |_| {},
-    )
-    .unwrap();
+    let forces = static_optimisation(&run, &leg.muscles);
     let implant = read_implant_csv(&csv).unwrap();
     let stance = &run.dynamics.stance;
     let measured =
@@ -164,14 +163,7 @@ fn jw_og3_unscalable_muscle_and_infeasible_frames() {
         "{text}"
     );
     assert_eq!(leg.muscles.units.len(), 42);
-    let forces = contact_forces(
-        &run,
-        &leg.muscles,
-        &options,
-        StaticOptConfig::default(),
-        |_| {},
-    )
-    .unwrap();
+    let forces = static_optimisation(&run, &leg.muscles);
     assert_eq!(
         forces.frames_solved(),
         forces.frames.len(),
@@ -201,8 +193,7 @@ fn jw_og3_unscalable_muscle_and_infeasible_frames() {
         .units
         .retain(|u| !flexors.contains(&u.name.as_str()));
     assert_eq!(muscles.units.len(), 35);
-    let forces =
-        contact_forces(&run, &muscles, &options, StaticOptConfig::default(), |_| {}).unwrap();
+    let forces = static_optimisation(&run, &muscles);
     let failed: Vec<_> = forces
         .frames
         .iter()
