@@ -176,13 +176,33 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
             stance.end_s,
         )
         .with_context(|| format!("{}: implant over stance", implant_path.display()))?;
-        let predicted = forces
-            .contact
-            .stance_curves(stance)
-            .with_context(|| format!("{name}: too few solved frames for a stance curve"))?;
-        let a: CompartmentAgreement = compartments(&predicted, &measured, mass_kg)?;
         let model_stem = format!("{stem}_{name}");
         written.extend(write_forces(&dir, &model_stem, &forces, mass_kg)?);
+        let c = contact_summary(&forces, mass_kg);
+        // Failed frames are never filled in: without solved frames over the whole stance there
+        // is no curve to compare, and the model is reported without an agreement.
+        let predicted = match forces.contact.stance_curves(stance) {
+            Ok(p) => p,
+            Err(e) => {
+                eprintln!(
+                    "warning: {name}: no agreement: {}/{} stance frames solved ({e})",
+                    forces.contact.frames_solved(),
+                    forces.contact.frames.len()
+                );
+                summary.insert(
+                    name.to_owned(),
+                    serde_json::json!({
+                        "medial": null, "lateral": null, "total": null,
+                        "frames": c["frames"],
+                        "frames_solved": c["frames_solved"],
+                        "max_equilibrium_residual": c["max_equilibrium_residual"],
+                        "peaks": null,
+                    }),
+                );
+                continue;
+            }
+        };
+        let a: CompartmentAgreement = compartments(&predicted, &measured, mass_kg)?;
         written.extend(write_curves(
             &dir,
             &model_stem,
@@ -201,7 +221,6 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
             )?;
             written.push(path);
         }
-        let c = contact_summary(&forces, mass_kg);
         summary.insert(
             name.to_owned(),
             serde_json::json!({
