@@ -38,10 +38,10 @@
 //!
 //! # Pooling and fit
 //! Group `g` pools its members `i` with weights `w_i`: `d_g = normalise(Σ w_i d_i)`,
-//! `r_g = Σ w_i r_i / Σ w_i`, at every θ. The default weights are the members' maximum
-//! isometric forces ([`Weighting::MaxIsometricForce`]); [`Weighting::Given`] takes per-unit
-//! weights, e.g. each unit's mean force over stance from the full model's static
-//! optimisation. Each of the six coordinates is fitted with a least-squares cubic of θ over
+//! `r_g = Σ w_i r_i / Σ w_i`, at every θ. [`Weighting::Given`] takes per-unit weights:
+//! `genu reduce` uses each unit's mean force over stance from the full model's static
+//! optimisation ([`Weighting::mean_stance_forces`], which says why);
+//! [`Weighting::MaxIsometricForce`] pools by the members' maximum isometric forces. Each of the six coordinates is fitted with a least-squares cubic of θ over
 //! [`SAMPLES`] evenly spaced flexions on `0..=FLEXION_MAX_DEG`; the fit is then evaluated in
 //! `f32` as the device does and its residuals reported ([`GroupFit`]). The group strength is
 //! the sum of the members' `max_isometric_force` (Delp et al. 1990 as in gait2392).
@@ -387,11 +387,60 @@ pub fn crossing_line(
 /// How members are weighted when a group's lines are pooled.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Weighting {
-    /// By `max_isometric_force` (the default).
+    /// By `max_isometric_force`.
     MaxIsometricForce,
-    /// Given weights by unit base name (no side suffix), e.g. mean forces over stance from the
-    /// full model's static optimisation; a member without a weight gets 0.
+    /// Given weights by unit base name (no side suffix), e.g. each unit's mean force over
+    /// stance from the full model's static optimisation ([`Weighting::mean_stance_forces`],
+    /// what `genu reduce` uses by default); a member without a weight gets 0.
     Given(Vec<(String, f64)>),
+}
+
+impl Weighting {
+    /// Force weighting from the full model: each unit's mean force (N) over the solved stance
+    /// frames of its static optimisation ([`crate::forces::contact::contact_forces`]), by base
+    /// name (`side`'s suffix removed).
+    ///
+    /// Why: a group's line of action should be where its members' force actually acts in
+    /// the task, so that the group's moment arms reproduce the moments the full model's
+    /// members produce. Pooling by strength lets a strong member the full model barely uses
+    /// (e.g. the vastus intermedius against the lateralis, or gracilis against sartorius) pull
+    /// the group's line. Zeighami et al. 2018 and Moissenet et al. 2014 do not publish how
+    /// they pool; this is genu's choice. `None` when no frame solved.
+    pub fn mean_stance_forces(
+        forces: &crate::forces::contact::ContactForces,
+        side: Side,
+    ) -> Option<Self> {
+        let sfx = crate::muscle::scaling::suffix(side);
+        let mut sum = vec![0.0; forces.muscles.len()];
+        let mut n = 0usize;
+        for (_, s) in forces.solved() {
+            for (acc, f) in sum.iter_mut().zip(s.muscle_forces_n.iter()) {
+                *acc += f;
+            }
+            n += 1;
+        }
+        (n > 0).then(|| {
+            Self::Given(
+                forces
+                    .muscles
+                    .iter()
+                    .zip(sum)
+                    .map(|(name, total)| {
+                        let base = name.strip_suffix(sfx).unwrap_or(name);
+                        (base.to_string(), total / n as f64)
+                    })
+                    .collect(),
+            )
+        })
+    }
+
+    /// A short name for reports: `force` or `max_isometric_force`.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::MaxIsometricForce => "max_isometric_force",
+            Self::Given(_) => "force",
+        }
+    }
 }
 
 /// One fitted group: the core's [`MuscleGroup`] and how well its cubics reproduce the pooled
@@ -402,6 +451,9 @@ pub struct GroupFit {
     pub name: String,
     /// Member units (full names).
     pub members: Vec<String>,
+    /// The members' pooling weights (N: max isometric or mean stance force), in `members`
+    /// order.
+    pub weights: Vec<f64>,
     /// Sum of the members' maximum isometric forces (N).
     pub f_max_n: f64,
     /// The fitted group.
@@ -571,6 +623,7 @@ pub fn reduce(
         groups.push(GroupFit {
             name: spec.name.to_string(),
             members: members.iter().map(|(u, _)| u.name.clone()).collect(),
+            weights: members.iter().map(|(_, w)| *w).collect(),
             f_max_n: members.iter().map(|(u, _)| u.max_isometric_force_n).sum(),
             group,
             samples,

@@ -1,16 +1,14 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The reduced model fitted from gait2392 on JW (`fixtures/jw-og3-device-config.bin`) on JW og3's
 //! stream (`fixtures/jw-og3-stream.csv`): the core estimator agrees with clarabel on every
-//! sample and never reaches its iteration caps; and the committed configuration is what
-//! `genu reduce` makes from the data today.
+//! sample and never reaches its iteration caps. That the committed configuration is what
+//! `genu reduce` makes from the data today (force pooling needs the full model's static
+//! optimisation) is checked in `reduced_vs_full.rs`, which runs it anyway.
 
 use std::path::PathBuf;
 
-use genu_core::contact::LCP;
 use genu_core::estimator::DEFAULT_GROUPS;
 use genu_host::bench_qp;
-use genu_host::msk::joint_centre::Side;
-use genu_host::reduce::{self, Leg, Weighting};
 
 fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -35,28 +33,4 @@ fn og3_stream_through_the_fitted_model_agrees_with_clarabel() {
     assert!(summary.max_contact_force_error_n <= 0.05, "{summary:?}");
     assert!(u32::from(config.limits.warm_max_iterations) > summary.max_iterations_warm);
     assert!(u32::from(config.limits.max_iterations) > summary.max_iterations_cold);
-}
-
-#[test]
-fn committed_config_is_what_reduce_makes() {
-    let osim = genu_host::data_or_skip!("gait2392/gait2392_thelen2003muscle.osim");
-    let c3d = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
-    let model = genu_host::osim::read(&osim).unwrap();
-    let trial = genu_host::c3d::read_c3d(&c3d).unwrap();
-    let leg = Leg::from_markers(&model, &trial.markers, Side::Right).unwrap();
-    let r = reduce::reduce(
-        &leg,
-        &LCP,
-        &reduce::DEFAULT_GROUPS,
-        &Weighting::MaxIsometricForce,
-    )
-    .unwrap();
-    #[allow(clippy::cast_possible_truncation)]
-    let config = r
-        .config::<DEFAULT_GROUPS>(&LCP, (66.7f64 * 9.81) as f32)
-        .unwrap();
-    let committed =
-        genu_host::device_config::read::<DEFAULT_GROUPS>(&fixture("jw-og3-device-config.bin"))
-            .unwrap();
-    assert_eq!(config, committed);
 }

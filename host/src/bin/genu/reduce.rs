@@ -1,13 +1,24 @@
 //! `genu reduce`: the device configuration (contact trajectory, reduced knee model, limits)
 //! fitted from gait2392 on a trial's subject ([`genu_host::reduce`]).
+//!
+//! By default the groups' lines of action are pooled by the full model's forces: the trial's
+//! kinematics, inverse dynamics and static optimisation ([`genu_host::forces::contact`], the
+//! knee on the same trajectory, Moissenet 2014 objective) give each unit's mean force over
+//! stance, its weight ([`Weighting::mean_stance_forces`]). `--weighting max-isometric-force`
+//! pools by strength instead (no static optimisation). The group strength is the pooled
+//! `f_max` either way.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use genu_core::contact::{LCP, Trajectory};
 use genu_core::estimator::DEFAULT_GROUPS;
+use genu_host::forces::contact::contact_forces;
+use genu_host::forces::{InverseDynamicsOptions, run_trial};
 use genu_host::msk::joint_centre::Side;
+use genu_host::msk::model::KneeModel;
 use genu_host::reduce::{self, DEFAULT_GROUPS as GROUP_SPECS, Leg, Weighting};
+use genu_host::static_opt::StaticOptConfig;
 
 /// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
 const JW_MASS_KG: f64 = 66.7;
@@ -37,9 +48,22 @@ pub struct ReduceArgs {
     /// Also write the TOML view beside `--out` (same name, `.toml`).
     #[arg(long)]
     toml: bool,
+    /// How the members' lines are pooled into a group's: by the full model's mean stance
+    /// forces on the trial (static optimisation, the default) or by max isometric force.
+    #[arg(long, value_enum, default_value_t = Pooling::Force)]
+    weighting: Pooling,
     /// Print the groups and fit residuals as JSON instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// `--weighting`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Pooling {
+    /// Each member's mean force over the trial's stance in the full model.
+    Force,
+    /// Each member's max isometric force.
+    MaxIsometricForce,
 }
 
 fn or_data(path: Option<&PathBuf>, relative: &str) -> PathBuf {
@@ -69,17 +93,41 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
     );
     let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
     let model = genu_host::osim::read(&model_path)?;
-    let trial = genu_host::c3d::read_c3d(&trial_path)?;
-    let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
-        .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
-    let reduction = reduce::reduce(
-        &leg,
-        &trajectory,
-        &GROUP_SPECS,
-        &Weighting::MaxIsometricForce,
-    )
-    .with_context(|| format!("{}: reduction", model_path.display()))?;
+    let (leg, weighting, full_frames) = match args.weighting {
+        Pooling::MaxIsometricForce => {
+            let trial = genu_host::c3d::read_c3d(&trial_path)?;
+            let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
+                .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
+            (leg, Weighting::MaxIsometricForce, None)
+        }
+        Pooling::Force => {
+            let options = InverseDynamicsOptions {
+                body_mass_kg: args.mass_kg,
+                ..InverseDynamicsOptions::jw()
+            };
+            let knee = KneeModel::ContactPoints(trajectory);
+            let run = run_trial(&trial_path, knee, &options, |_| {})?;
+            let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right)
+                .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
+            let full = contact_forces(
+                &run,
+                &leg.muscles,
+                &options,
+                StaticOptConfig::default(),
+                |_| {},
+            )?;
+            let w = Weighting::mean_stance_forces(&full, Side::Right).with_context(|| {
+                format!(
+                    "{}: no stance frame of the static optimisation solved",
+                    trial_path.display()
+                )
+            })?;
+            (leg, w, Some((full.frames_solved(), full.frames.len())))
+        }
+    };
+    let reduction = reduce::reduce(&leg, &trajectory, &GROUP_SPECS, &weighting)
+        .with_context(|| format!("{}: reduction", model_path.display()))?;
     #[allow(clippy::cast_possible_truncation)] // the device's precision
     let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
     let config = reduction.config::<DEFAULT_GROUPS>(&trajectory, body_weight_n)?;
@@ -96,11 +144,14 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
                 serde_json::json!({
                     "name": g.name,
                     "members": g.members,
+                    "member_weights": g.weights,
                     "f_max_n": g.f_max_n,
                     "point_rms_mm": g.point_rms_m * 1e3,
                     "point_max_mm": g.point_max_m * 1e3,
                     "direction_rms_deg": g.direction_rms_deg,
                     "direction_max_deg": g.direction_max_deg,
+                    "moment_arm_rms_mm": g.moment_arm_rms_m * 1e3,
+                    "moment_arm_max_mm": g.moment_arm_max_m * 1e3,
                 })
             })
             .collect();
@@ -108,29 +159,52 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
             "body_weight_n": body_weight_n,
             "flexion_max_deg": reduce::FLEXION_MAX_DEG,
             "samples": reduce::SAMPLES,
-            "weighting": "max_isometric_force",
+            "weighting": weighting.label(),
+            "full_model_frames_solved": full_frames.map(|f| f.0),
+            "full_model_stance_frames": full_frames.map(|f| f.1),
             "groups": groups,
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(
-            "reduced model of {} on {} ({} groups, 0–{}° in {} samples, f_max weighting)",
+            "reduced model of {} on {} ({} groups, 0–{}° in {} samples)",
             model_path.display(),
             trial_path.display(),
             reduction.groups.len(),
             reduce::FLEXION_MAX_DEG,
             reduce::SAMPLES
         );
-        println!("group                   f_max (N)  point rms/max (mm)  direction rms/max (°)");
+        match full_frames {
+            Some((solved, total)) => println!(
+                "pooling: members weighted by their mean stance force in the full model \
+                 ({solved}/{total} stance frames solved); strength: pooled f_max"
+            ),
+            None => {
+                println!("pooling: members weighted by max isometric force; strength: pooled f_max")
+            }
+        }
+        println!(
+            "group                   f_max (N)  point rms/max (mm)  direction rms/max (°)  \
+             moment arm rms/max (mm)  member weights"
+        );
         for g in &reduction.groups {
+            let weights: Vec<String> = g
+                .members
+                .iter()
+                .zip(&g.weights)
+                .map(|(m, w)| format!("{m} {w:.0}"))
+                .collect();
             println!(
-                "{:22} {:9.0}  {:7.2} {:7.2}      {:7.2} {:7.2}",
+                "{:22} {:9.0}  {:7.2} {:7.2}      {:7.2} {:7.2}        {:7.2} {:7.2}      {}",
                 g.name,
                 g.f_max_n,
                 g.point_rms_m * 1e3,
                 g.point_max_m * 1e3,
                 g.direction_rms_deg,
-                g.direction_max_deg
+                g.direction_max_deg,
+                g.moment_arm_rms_m * 1e3,
+                g.moment_arm_max_m * 1e3,
+                weights.join(", ")
             );
         }
         println!("wrote {}", args.out.display());
