@@ -3,8 +3,9 @@
 //! multibody kinematic optimisation of a whole trial (skipped without the data).
 //!
 //! - DM: `DM_ngait_og1_new.trc` through `DM.osim` + `DM_markers.xml`.
-//! - subject01: gait2392 scaled with `subject01_Setup_Scale.xml` and the static trial, then
-//!   `subject01_walk1.trc`, compared with OpenSim's own inverse kinematics of the same trial.
+//! - subject01: gait2392 scaled with `subject01_Setup_Scale.xml` and the static trial, markers
+//!   placed with the set-up's weights, then `subject01_walk1.trc`, compared with OpenSim's own
+//!   inverse kinematics of the same trial (the issue's ≤ 5° RMS on hip, knee, ankle flexion).
 //!
 //! # Angles compared with OpenSim
 //! OpenSim reports its model's coordinates. To compare like with like, each segment's body frame
@@ -26,7 +27,7 @@ use genu_host::data::require;
 use genu_host::msk::from_osim::from_osim;
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::marker_placement::{place_markers, retain_markers};
-use genu_host::msk::mko::{Kinematics, MkoOptions, solve_trial};
+use genu_host::msk::mko::{FrameStatus, Kinematics, MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::reference::{ReferencePose, SegmentKind};
 use genu_host::osim::markers::{MarkerSet, read_marker_set};
@@ -195,6 +196,7 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
     let placed = place_markers(
         &static_reference,
         KneeModel::Spp,
+        &setup.marker_weights,
         &markers_of(&static_trial),
         "subject01_static.trc",
         frames[0]..frames[frames.len() - 1] + 1,
@@ -205,12 +207,58 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
     let mut pose = placed.reference.clone();
     let walk_seen = seen_labels(&walk);
     retain_markers(&mut pose, |l| walk_seen.iter().any(|w| w == l));
-    let msk = Model::from_reference(&pose, KneeModel::Spp).unwrap();
-    let kin = solve(&msk, &walk);
-    assert_eq!(kin.frames_solved(), walk.n_frames());
-    assert!(kin.max_constraint_residual() <= 1e-9);
-
     let ik = genu_host::sto::read_sto(&paths[5]).unwrap();
+    let axis = |joint: &str| {
+        let j = scaled.model.joint(joint).unwrap();
+        Vector3::from(j.spatial_transform.as_ref().unwrap().rotations[0].axis)
+    };
+    let (a, s) = (axis("ankle_r"), axis("subtalar_r"));
+    eprintln!(
+        "subject01 static: RMS before placement {:.1} mm, largest move {:.1} mm",
+        1000.0 * placed.static_rms_m,
+        1000.0 * placed.moved_m.iter().fold(0.0f64, |m, (_, d)| m.max(*d))
+    );
+    // The walk's IK with the set-up's weights (OpenSim's IK of this trial weighs landmarks above
+    // clusters too; its own IK set-up is not in the data), and unweighted for comparison.
+    // Measured (hip, knee, ankle flexion; plain RMS): weighted 3.35°, 4.85°, 3.51°; unweighted
+    // 4.19°, 3.56°, 3.08°. Before the weights (unweighted placement and IK): 12.24°, 8.24°,
+    // 4.59°, nearly all a constant offset (−11.9°, +8.1°, −4.3°) from the static pose.
+    for (label, weights) in [
+        ("set-up weights", setup.marker_weights.clone()),
+        ("unweighted", Vec::new()),
+    ] {
+        let mut msk = Model::from_reference(&pose, KneeModel::Spp).unwrap();
+        msk.set_marker_weights(&weights).unwrap();
+        let kin = solve(&msk, &walk);
+        assert_eq!(kin.frames_solved(), walk.n_frames());
+        assert!(
+            kin.frames
+                .iter()
+                .all(|f| f.status == FrameStatus::Converged)
+        );
+        assert!(kin.max_constraint_residual() <= 1e-9);
+        let (rms, bias, centred) = against_opensim(&msk, &kin, &walk, &ik, &a, &s);
+        let per_segment = segment_rms_mm(&msk, &kin);
+        eprintln!(
+            "subject01 walk1 IK {label}: RMS vs OpenSim IK (hip flexion, knee, ankle): {rms:.2?}°, mean offsets {bias:.2?}°, RMS about the offsets {centred:.2?}°; marker RMS per segment {per_segment:?}"
+        );
+        for (k, name) in ["hip", "knee", "ankle"].iter().enumerate() {
+            // The bound.
+            assert!(rms[k] <= 5.0, "{label}, {name}: {}°", rms[k]);
+        }
+    }
+}
+
+/// The RMS difference (deg) of (hip flexion, knee, ankle) from OpenSim's IK table over the
+/// trial's frames the table has, with its mean (offset) and the RMS about it.
+fn against_opensim(
+    msk: &Model,
+    kin: &Kinematics,
+    walk: &MarkerTable,
+    ik: &genu_host::sto::Table,
+    a: &Vector3<f64>,
+    s: &Vector3<f64>,
+) -> ([f64; 3], [f64; 3], [f64; 3]) {
     // An old SIMM header without `inDegrees`: the angles are in degrees (knee to −70).
     let (time, hip, knee, ankle) = (
         ik.time(),
@@ -218,11 +266,6 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
         ik.column("knee_angle_r").unwrap(),
         ik.column("ankle_angle_r").unwrap(),
     );
-    let axis = |joint: &str| {
-        let j = scaled.model.joint(joint).unwrap();
-        Vector3::from(j.spatial_transform.as_ref().unwrap().rotations[0].axis)
-    };
-    let (a, s) = (axis("ankle_r"), axis("subtalar_r"));
     let mut sq = [0.0f64; 3];
     let mut bias = [0.0f64; 3];
     let mut n = 0;
@@ -233,11 +276,11 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
         let Some(row) = time.iter().position(|x| (x - t).abs() < 1e-6) else {
             continue;
         };
-        let [pelvis, thigh, shank, foot] = body_rotations(&msk, &frame.q);
+        let [pelvis, thigh, shank, foot] = body_rotations(msk, &frame.q);
         let ours = [
             z_angle_deg(&(pelvis.inverse() * thigh)),
             z_angle_deg(&(thigh.inverse() * shank)),
-            angle_about_deg(&(shank.inverse() * foot), &a, &s),
+            angle_about_deg(&(shank.inverse() * foot), a, s),
         ];
         for (k, (o, r)) in ours
             .iter()
@@ -249,36 +292,9 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
         }
         n += 1;
     }
+    assert_eq!(n, 121, "0.5–2.5 s at 60 Hz");
     let rms = sq.map(|s| (s / n as f64).sqrt());
     let bias = bias.map(|b| b / n as f64);
-    let centred: Vec<f64> = (0..3)
-        .map(|k| (rms[k].powi(2) - bias[k].powi(2)).max(0.0).sqrt())
-        .collect();
-    let per_segment = segment_rms_mm(&msk, &kin);
-    eprintln!(
-        "subject01 walk1: {n} frames compared; RMS vs OpenSim IK (hip flexion, knee, ankle): {rms:.2?}°, mean offsets {bias:.2?}°, RMS about the offsets {centred:.2?}°; marker RMS per segment {per_segment:?}; static RMS before placement {:.1} mm, largest move {:.1} mm",
-        1000.0 * placed.static_rms_m,
-        1000.0 * placed.moved_m.iter().fold(0.0f64, |m, (_, d)| m.max(*d))
-    );
-    assert_eq!(n, 121, "0.5–2.5 s at 60 Hz");
-    // The curves agree in shape to within 4° (measured 3.1°, 1.3°, 1.5°). The 5° on the
-    // plain RMS is not met for the hip and knee: nearly all of it is a constant offset (−11.9°
-    // hip, +8.1° knee, −4.3° ankle) fixed by the static pose that marker placement adopts.
-    // OpenSim's placement weighs the bony landmarks 1000× the cluster markers; genu's
-    // optimisation is unweighted, so its static pose differs. These bounds guard the present
-    // state (measured 12.2°, 8.2°, 4.6°).
-    for (k, name) in ["hip", "knee", "ankle"].iter().enumerate() {
-        assert!(
-            centred[k] <= 4.0,
-            "{name}: {}° about the offset",
-            centred[k]
-        );
-    }
-    for (name, r, bound) in [
-        ("hip", rms[0], 13.0),
-        ("knee", rms[1], 9.0),
-        ("ankle", rms[2], 5.0),
-    ] {
-        assert!(r <= bound, "{name}: {r}°");
-    }
+    let centred = [0, 1, 2].map(|k| (rms[k].powi(2) - bias[k].powi(2)).max(0.0).sqrt());
+    (rms, bias, centred)
 }

@@ -4,14 +4,18 @@
 //! A model's markers sit where the generic model's author put them; on a subject they are
 //! elsewhere by a centimetre or more, which turns into joint-angle offsets. With a static trial:
 //! 1. each marker's position is averaged over the chosen frames (missing samples left out);
-//! 2. the multibody kinematic optimisation ([`super::mko`]) of that one averaged frame gives the
-//!    segments' poses `F_i` (SCS → lab) with the markers as they are;
+//! 2. the multibody kinematic optimisation ([`super::mko`]) of that one averaged frame, with the
+//!    given marker weights, gives the segments' poses `F_i` (SCS → lab) with the markers as they
+//!    are;
 //! 3. every marker that is not fixed is moved to its averaged position carried back into the
 //!    reference configuration by its segment: `r ← F_i,ref · F_i⁻¹ · r_static`.
 //!
-//! Step 2 weighs every marker the same (OpenSim's setup files weigh bony landmarks 1000 times
-//! more than cluster markers; genu's optimisation has no weights), so the static pose follows all
-//! markers in the least-squares sense. Segment geometry and joint centres are not changed.
+//! The weights decide the static pose: OpenSim's set-up files
+//! ([`crate::osim::scale::ScaleSetup::marker_weights`]) weigh bony landmarks 1000 times more
+//! than cluster markers, so the pose follows the landmarks, where the model's author placed
+//! the joints relative to them, and the clusters are moved to fit it. With equal weights the
+//! pose is a least-squares compromise over all markers. Segment geometry and joint centres are
+//! not changed.
 
 use std::ops::Range;
 
@@ -84,11 +88,15 @@ fn averaged(markers: &Markers, frames: Range<usize>) -> Vec<Option<[f64; 3]>> {
 }
 
 /// Moves the markers of `reference` (those for which `fixed` is false) to where the static
-/// `trial` shows them, averaged over `frames` (module docs). `trial_name` names it in errors.
-/// The reference's markers must all be seen in those frames ([`super::mko::marker_map`]).
+/// `trial` shows them, averaged over `frames`, the static pose solved with the marker `weights`
+/// ([`Model::set_marker_weights`]; unlisted markers weigh 1) (module docs). `trial_name` names
+/// it in errors. The reference's markers must all be seen in those frames
+/// ([`super::mko::marker_map`]).
+#[allow(clippy::too_many_arguments)]
 pub fn place_markers(
     reference: &ReferencePose,
     knee: KneeModel,
+    weights: &[(String, f64)],
     trial: &Markers,
     trial_name: &str,
     frames: Range<usize>,
@@ -108,7 +116,8 @@ pub fn place_markers(
         frame_count: 1,
         positions_m: mean.iter().map(|p| p.unwrap_or([f64::NAN; 3])).collect(),
     };
-    let model = Model::from_reference(reference, knee)?;
+    let mut model = Model::from_reference(reference, knee)?;
+    model.set_marker_weights(weights)?;
     let kin = solve_trial(&model, &one_frame, &MkoOptions::default(), |_| {})?;
     let frame = &kin.frames[0];
     if !frame.status.is_solved() {
@@ -207,6 +216,7 @@ mod tests {
         let p = place_markers(
             &reference,
             KneeModel::Spp,
+            &[],
             &trial,
             "synthetic",
             0..1,
@@ -235,6 +245,7 @@ mod tests {
         let p = place_markers(
             &reference,
             KneeModel::Spp,
+            &[],
             &trial,
             "synthetic",
             0..1,
@@ -257,6 +268,7 @@ mod tests {
         let p = place_markers(
             &reference,
             KneeModel::Spp,
+            &[],
             &trial,
             "synthetic",
             0..1,
@@ -266,6 +278,7 @@ mod tests {
         let again = place_markers(
             &p.reference,
             KneeModel::Spp,
+            &[],
             &trial,
             "synthetic",
             0..1,
@@ -273,6 +286,74 @@ mod tests {
         )
         .unwrap();
         assert!(again.static_rms_m < 1e-6, "{}", again.static_rms_m);
+    }
+
+    /// With the bony landmarks in place and the clusters displaced (2 cm), heavy landmark
+    /// weights (1000, as in OpenSim's set-ups) keep the static pose on the landmarks: they barely
+    /// move and the clusters take the displacement; with equal weights the pose compromises and
+    /// the landmarks move too.
+    #[test]
+    fn heavy_landmarks_hold_the_static_pose() {
+        let landmark = |l: &str| {
+            ["ASIS", "Sacral", "Knee", "Ankle", "Heel", "Toe.Tip"]
+                .iter()
+                .any(|k| l.contains(k))
+        };
+        let labels = setup(|_| Vector3::zeros()).map(|(_, t)| t.labels);
+        let Some(labels) = labels else {
+            return;
+        };
+        let offset = |i: usize| {
+            let k = i as f64;
+            if landmark(&labels[i]) {
+                Vector3::zeros()
+            } else {
+                0.02 * Vector3::new((1.3 * k).sin(), (0.7 * k + 1.0).cos(), (2.1 * k).sin())
+            }
+        };
+        let Some((reference, trial)) = setup(offset) else {
+            return;
+        };
+        let weights: Vec<(String, f64)> = labels
+            .iter()
+            .filter(|l| landmark(l))
+            .map(|l| (l.clone(), 1000.0))
+            .collect();
+        let largest_landmark_move = |weights: &[(String, f64)]| {
+            let p = place_markers(
+                &reference,
+                KneeModel::Spp,
+                weights,
+                &trial,
+                "synthetic",
+                0..1,
+                &|_| false,
+            )
+            .unwrap();
+            p.moved_m
+                .iter()
+                .filter(|(l, _)| landmark(l))
+                .fold(0.0f64, |m, (_, d)| m.max(*d))
+        };
+        let (weighted, even) = (largest_landmark_move(&weights), largest_landmark_move(&[]));
+        eprintln!("landmarks move {weighted} m weighted, {even} m unweighted");
+        // The generic knee alone moves markers by up to 2 mm (the test above).
+        assert!(weighted < 2e-3, "{weighted}");
+        assert!(even > 2.0 * weighted.max(2e-3), "{even} vs {weighted}");
+        assert_eq!(
+            place_markers(
+                &reference,
+                KneeModel::Spp,
+                &[("R.Heel".into(), -1.0)],
+                &trial,
+                "synthetic",
+                0..1,
+                &|_| false,
+            )
+            .unwrap_err()
+            .to_string(),
+            "marker R.Heel: weight -1 is not a finite number > 0"
+        );
     }
 
     #[test]
@@ -284,6 +365,7 @@ mod tests {
             let e = place_markers(
                 &reference,
                 KneeModel::Spp,
+                &[],
                 &trial,
                 "static.trc",
                 frames,

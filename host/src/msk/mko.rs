@@ -2,16 +2,18 @@
 //! coordinates closest to the markers that satisfy every joint and rigid-body constraint.
 //!
 //! # Problem and Newton step (methods.md §3.4)
-//! `min_Q ½ Φ_mᵀΦ_m` subject to `Φ(Q) = 0`, with `Φ_m = N_M Q − r_M` over the visible markers.
-//! The Lagrangian `ℒ = ½ Φ_mᵀΦ_m + λᵀΦ` is stationary where
-//! `F(Q, λ) = [K_mᵀΦ_m + Kᵀλ ; Φ] = 0`; Newton on `F`:
+//! `min_Q ½ Φ_mᵀWΦ_m` subject to `Φ(Q) = 0`, with `Φ_m = N_M Q − r_M` over the visible markers
+//! and `W` their weights ([`ModelMarker::weight`](super::model::ModelMarker::weight), 3 rows
+//! each). The Lagrangian `ℒ = ½ Φ_mᵀWΦ_m + λᵀΦ` is stationary where
+//! `F(Q, λ) = [K_mᵀWΦ_m + Kᵀλ ; Φ] = 0`; Newton on `F`:
 //! ```text
-//! | K_mᵀK_m + ∂(Kᵀλ)/∂Q   Kᵀ | |ΔQ|     | K_mᵀΦ_m + Kᵀλ |
-//! | K                     0  | |Δλ| = − | Φ             |
+//! | K_mᵀWK_m + ∂(Kᵀλ)/∂Q   Kᵀ | |ΔQ|     | K_mᵀWΦ_m + Kᵀλ |
+//! | K                      0  | |Δλ| = − | Φ              |
 //! ```
 //! `Φ_m` is linear, so this is Newton's method on the KKT system (the Gauss–Newton matrix of the
 //! markers is exact). A frame has converged when `max |Φ| ≤` [`MkoOptions::constraint_tolerance`]
-//! and `max |K_mᵀΦ_m + Kᵀλ| ≤` [`MkoOptions::stationarity_tolerance`].
+//! and `max |K_mᵀWΦ_m + Kᵀλ| ≤` [`MkoOptions::stationarity_tolerance`] (so with weights the
+//! stationarity tolerance is in weighted units).
 //!
 //! # Frames, warm start and contact points
 //! Each frame starts from the previous frame's solution (`Q` and `λ`); the first frame, and any
@@ -48,10 +50,14 @@ pub struct MkoOptions {
     pub flexion_tolerance_rad: f64,
     /// Outer iterations on the contact points per frame.
     pub max_flexion_iterations: usize,
+    /// Safeguard Newton's steps with a backtracking line search on `|F|²` ([`solve_frame`]);
+    /// `false` takes plain Newton steps (for comparison: they can diverge from poor warm
+    /// starts).
+    pub line_search: bool,
 }
 
 impl Default for MkoOptions {
-    /// `1e-10`, `1e-9` m, 30 Newton iterations, `1e-11` rad, 30 outer iterations.
+    /// `1e-10`, `1e-9` m, 30 Newton iterations, `1e-11` rad, 30 outer iterations, line search.
     fn default() -> Self {
         Self {
             constraint_tolerance: 1e-10,
@@ -59,6 +65,7 @@ impl Default for MkoOptions {
             max_iterations: 30,
             flexion_tolerance_rad: 1e-11,
             max_flexion_iterations: 30,
+            line_search: true,
         }
     }
 }
@@ -315,7 +322,8 @@ pub fn solve_frame(
     if positions_m.iter().any(Option::is_none) && !determined(model, &q, &k_m)? {
         return Ok(unsolved(FrameStatus::Underdetermined));
     }
-    let k_m_t_k_m = k_m.transpose() * &k_m;
+    let w_k_m = weighted(model, k_m.clone());
+    let k_m_t_k_m = k_m.transpose() * &w_k_m;
     let mut theta = model.knee_flexion_rad(&q)?;
     if start.is_none() {
         // Far from the constraints Newton on the KKT system can diverge; the minimum-norm
@@ -335,7 +343,7 @@ pub fn solve_frame(
             &cs,
             model,
             positions_m,
-            &k_m,
+            &w_k_m,
             &k_m_t_k_m,
             &mut q,
             &mut lambda,
@@ -374,6 +382,14 @@ pub fn solve_frame(
     }
     // The loop always returns at outer == outer_cap (≥ 1).
     Ok(unsolved(FrameStatus::NotConverged))
+}
+
+/// `W K_m`: each marker's three rows scaled by its weight.
+fn weighted(model: &Model, mut k_m: DMatrix<f64>) -> DMatrix<f64> {
+    for (i, m) in model.markers().iter().enumerate() {
+        k_m.rows_mut(3 * i, 3).scale_mut(m.weight);
+    }
+    k_m
 }
 
 /// Whether the visible markers and the constraints determine every coordinate: `[K_m; K]` has
@@ -421,13 +437,90 @@ struct Newton {
     singular: bool,
 }
 
+/// `F(Q, λ)` of the KKT system (module docs) and what the step needs: `Φ`, `K`, the
+/// stationarity residual `K_mᵀWΦ_m + Kᵀλ`, and the marker cost `f = ½ Φ_mᵀWΦ_m` with its
+/// gradient `K_mᵀWΦ_m`.
+struct Kkt {
+    phi: DVector<f64>,
+    k: DMatrix<f64>,
+    cost_gradient: DVector<f64>,
+    gradient: DVector<f64>,
+    cost: f64,
+}
+
+impl Kkt {
+    fn evaluate(
+        cs: &ConstraintSet<'_>,
+        model: &Model,
+        positions_m: &[Option<Vector3<f64>>],
+        w_k_m: &DMatrix<f64>,
+        q: &DVector<f64>,
+        lambda: &DVector<f64>,
+    ) -> Result<Kkt, MkoError> {
+        let phi = cs.phi(q).map_err(ModelError::from)?;
+        let k = cs.jacobian(q).map_err(ModelError::from)?;
+        let (phi_m, _) = model.marker_phi(q, positions_m)?;
+        let cost_gradient = w_k_m.transpose() * &phi_m;
+        let gradient = &cost_gradient + k.transpose() * lambda;
+        let cost = 0.5
+            * model
+                .markers()
+                .iter()
+                .enumerate()
+                .map(|(i, m)| m.weight * phi_m.fixed_rows::<3>(3 * i).norm_squared())
+                .sum::<f64>();
+        Ok(Kkt {
+            phi,
+            k,
+            cost_gradient,
+            gradient,
+            cost,
+        })
+    }
+
+    /// `|F|²`.
+    fn merit_kkt(&self) -> f64 {
+        self.gradient.norm_squared() + self.phi.norm_squared()
+    }
+
+    /// The exact-penalty merit `f + ν |Φ|₁`.
+    fn merit(&self, nu: f64) -> f64 {
+        self.cost + nu * self.phi.lp_norm(1)
+    }
+
+    fn converged(&self, options: &MkoOptions) -> bool {
+        self.phi.amax() <= options.constraint_tolerance
+            && self.gradient.amax() <= options.stationarity_tolerance
+    }
+}
+
+/// Armijo constant of the line search.
+const ARMIJO: f64 = 1e-4;
+/// Halvings of the step before the line search gives up (the frame then stops unconverged).
+const MAX_HALVINGS: usize = 30;
+/// Damping increases per iteration before giving up on positive curvature.
+const MAX_DAMPINGS: usize = 20;
+
 /// Newton on the KKT system with the constraints `cs` (module docs), updating `q` and `lambda`.
+///
+/// # Safeguard ([`MkoOptions::line_search`])
+/// Plain Newton on `F = 0` finds any stationary point of the Lagrangian, and from a poor warm
+/// start (a large motion since the previous frame, multipliers of the previous frame's scale
+/// with uneven weights) it can wander to a far one, or not converge. The safeguard makes each
+/// step a descent step of the exact-penalty merit `φ = f + ν|Φ|₁` (`ν` above `|λ|∞`, never
+/// decreasing in a solve), as in line-search SQP (Nocedal & Wright §18.3):
+/// - the step must have positive curvature `ΔQᵀ(H + μI)ΔQ > 0`; if not, Levenberg damping
+///   `μ` (from `10⁻⁶ max diag H`, ×10 each time) is added to the Hessian block and the step
+///   recomputed. Then `Dφ(ΔQ) ≤ −ΔQᵀ(H + μI)ΔQ − (ν − |λ + Δλ|∞)|Φ|₁ < 0`;
+/// - the step is halved until `φ` decreases by the Armijo fraction of `Dφ`. The full step is
+///   also taken when it halves `|F|` (near the solution, so the exact penalty's Maratos effect
+///   does not slow down the quadratic convergence).
 #[allow(clippy::too_many_arguments)]
 fn newton(
     cs: &ConstraintSet<'_>,
     model: &Model,
     positions_m: &[Option<Vector3<f64>>],
-    k_m: &DMatrix<f64>,
+    w_k_m: &DMatrix<f64>,
     k_m_t_k_m: &DMatrix<f64>,
     q: &mut DVector<f64>,
     lambda: &mut DVector<f64>,
@@ -437,14 +530,17 @@ fn newton(
     let m = lambda.len();
     let mut kkt = DMatrix::zeros(n + m, n + m);
     let mut rhs = DVector::zeros(n + m);
+    let mut at = Kkt::evaluate(cs, model, positions_m, w_k_m, q, lambda)?;
+    let mut nu = 0.0f64;
+    let singular = |it| {
+        Ok(Newton {
+            iterations: it,
+            converged: false,
+            singular: true,
+        })
+    };
     for it in 0..=options.max_iterations {
-        let phi = cs.phi(q).map_err(ModelError::from)?;
-        let k = cs.jacobian(q).map_err(ModelError::from)?;
-        let (phi_m, _) = model.marker_phi(q, positions_m)?;
-        let gradient = k_m.transpose() * &phi_m + k.transpose() * &*lambda;
-        if phi.amax() <= options.constraint_tolerance
-            && gradient.amax() <= options.stationarity_tolerance
-        {
+        if at.converged(options) {
             return Ok(Newton {
                 iterations: it,
                 converged: true,
@@ -454,29 +550,72 @@ fn newton(
         if it == options.max_iterations {
             break;
         }
-        let h = cs.hessian_sum(lambda).map_err(ModelError::from)?;
-        kkt.view_mut((0, 0), (n, n)).copy_from(&(k_m_t_k_m + h));
-        kkt.view_mut((0, n), (n, m)).copy_from(&k.transpose());
-        kkt.view_mut((n, 0), (m, n)).copy_from(&k);
-        kkt.view_mut((n, n), (m, m)).fill(0.0);
-        rhs.rows_mut(0, n).copy_from(&(-gradient));
-        rhs.rows_mut(n, m).copy_from(&(-phi));
-        let Some(step) = kkt.clone().lu().solve(&rhs) else {
-            return Ok(Newton {
-                iterations: it,
-                converged: false,
-                singular: true,
-            });
+        let h = k_m_t_k_m + cs.hessian_sum(lambda).map_err(ModelError::from)?;
+        let mu_0 = 1e-6 * h.diagonal().amax();
+        let mut mu = 0.0;
+        let mut dampings = 0;
+        let step = loop {
+            kkt.view_mut((0, 0), (n, n)).copy_from(&h);
+            for i in 0..n {
+                kkt[(i, i)] += mu;
+            }
+            kkt.view_mut((0, n), (n, m)).copy_from(&at.k.transpose());
+            kkt.view_mut((n, 0), (m, n)).copy_from(&at.k);
+            kkt.view_mut((n, n), (m, m)).fill(0.0);
+            rhs.rows_mut(0, n).copy_from(&(-&at.gradient));
+            rhs.rows_mut(n, m).copy_from(&(-&at.phi));
+            let Some(step) = kkt.clone().lu().solve(&rhs) else {
+                return singular(it);
+            };
+            if !step.iter().all(|x| x.is_finite()) {
+                return singular(it);
+            }
+            if !options.line_search {
+                break step;
+            }
+            let dq = step.rows(0, n);
+            let curvature = dq.dot(&(&h * dq)) + mu * dq.norm_squared();
+            if curvature > 0.0 || dampings == MAX_DAMPINGS {
+                break step;
+            }
+            mu = if mu == 0.0 { mu_0 } else { 10.0 * mu };
+            dampings += 1;
         };
-        if !step.iter().all(|x| x.is_finite()) {
-            return Ok(Newton {
-                iterations: it,
-                converged: false,
-                singular: true,
-            });
+        let (dq, dl) = (step.rows(0, n), step.rows(n, m));
+        if !options.line_search {
+            *q += dq;
+            *lambda += dl;
+            at = Kkt::evaluate(cs, model, positions_m, w_k_m, q, lambda)?;
+            continue;
         }
-        *q += step.rows(0, n);
-        *lambda += step.rows(n, m);
+        nu = nu.max(1.1 * (&*lambda + dl).amax() + 1e-12);
+        let merit = at.merit(nu);
+        let slope = at.cost_gradient.dot(&dq) - nu * at.phi.lp_norm(1);
+        let f_norm = at.merit_kkt();
+        let mut alpha = 1.0;
+        let mut halvings = 0;
+        loop {
+            let q_t = &*q + alpha * dq;
+            let l_t = &*lambda + alpha * dl;
+            let trial = Kkt::evaluate(cs, model, positions_m, w_k_m, &q_t, &l_t)?;
+            let accept = trial.merit(nu) <= merit + ARMIJO * alpha * slope
+                || (halvings == 0 && trial.merit_kkt() <= 0.25 * f_norm);
+            if accept {
+                *q = q_t;
+                *lambda = l_t;
+                at = trial;
+                break;
+            }
+            if halvings == MAX_HALVINGS {
+                return Ok(Newton {
+                    iterations: it + 1,
+                    converged: false,
+                    singular: false,
+                });
+            }
+            alpha *= 0.5;
+            halvings += 1;
+        }
     }
     Ok(Newton {
         iterations: options.max_iterations,

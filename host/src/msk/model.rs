@@ -28,7 +28,9 @@
 //!
 //! # Markers
 //! `Φ_m = N_M Q − r_M` for every marker of every segment, `n_M` its natural coordinates in the
-//! reference pose ([`natural_point`]); `K_m = N_M` is constant.
+//! reference pose ([`natural_point`]); `K_m = N_M` is constant. Each marker has a weight `w`
+//! (1 unless [`Model::set_marker_weights`] says otherwise) in the kinematic optimisation's
+//! objective `½ Σ w |Φ_m|²`: set-up files weigh bony landmarks far above cluster markers.
 
 use std::ops::Range;
 
@@ -130,6 +132,14 @@ pub enum ModelError {
     /// The contact-point trajectory is not valid.
     #[error("knee contact-point trajectory rejected: {0:?}")]
     Trajectory(genu_core::contact::ContactError),
+    /// A marker weight that is not a finite positive number.
+    #[error("marker {label}: weight {weight} is not a finite number > 0")]
+    BadMarkerWeight {
+        /// The marker's label.
+        label: String,
+        /// The weight given.
+        weight: f64,
+    },
     /// The sphere-on-plane knee could not be built.
     #[error("sphere-on-plane knee: {0}")]
     Spp(#[from] SppError),
@@ -149,7 +159,7 @@ pub enum KneeModel {
     Spp,
 }
 
-/// A marker of the model: its label, segment and natural coordinates.
+/// A marker of the model: its label, segment, natural coordinates and weight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelMarker {
     /// Label (the trial's).
@@ -158,6 +168,8 @@ pub struct ModelMarker {
     pub segment: usize,
     /// Natural coordinates in the segment.
     pub n: Vector3<f64>,
+    /// Weight in the kinematic optimisation's objective (finite, > 0; module docs).
+    pub weight: f64,
 }
 
 /// The knee, either fixed constraints or a trajectory evaluated per flexion.
@@ -265,6 +277,7 @@ impl Model {
                     label: label.clone(),
                     segment: i,
                     n,
+                    weight: 1.0,
                 });
             }
             params.push(p);
@@ -390,6 +403,26 @@ impl Model {
     /// The marker labels, in model order.
     pub fn marker_names(&self) -> Vec<&str> {
         self.markers.iter().map(|m| m.label.as_str()).collect()
+    }
+
+    /// Sets the weights of the markers named in `weights` (label, weight), e.g. a set-up file's
+    /// `<IKMarkerTask>`s ([`crate::osim::scale::ScaleSetup::marker_weights`]). Labels the model
+    /// does not have are ignored (set-ups list the whole body's markers); the others keep their
+    /// weight. Every weight given must be finite and > 0, or nothing is changed and the error
+    /// names the first bad one.
+    pub fn set_marker_weights(&mut self, weights: &[(String, f64)]) -> Result<(), ModelError> {
+        if let Some((label, weight)) = weights.iter().find(|(_, w)| !(w.is_finite() && *w > 0.0)) {
+            return Err(ModelError::BadMarkerWeight {
+                label: label.clone(),
+                weight: *weight,
+            });
+        }
+        for (label, weight) in weights {
+            if let Some(m) = self.markers.iter_mut().find(|m| &m.label == label) {
+                m.weight = *weight;
+            }
+        }
+        Ok(())
     }
 
     /// The rows of the knee joint in `Φ` (their multipliers are the knee contact forces of the

@@ -213,3 +213,113 @@ fn absent_markers_are_errors_naming_them() {
     let e = solve_trial(&model, &markers, &MkoOptions::default(), |_| {}).unwrap_err();
     assert!(e.to_string().contains(&markers.labels[6]), "{e}");
 }
+
+/// Uneven weights (every third marker 1000, the others 1), 5 mm of noise, and warm starts from
+/// frames 10–20 frames away (knee flexion 35–57° apart): plain Newton lands on another
+/// stationary point of the Lagrangian or does not converge, the safeguarded one converges to the
+/// cold start's solution.
+#[test]
+fn line_search_recovers_from_poor_warm_starts_with_uneven_weights() {
+    let cases = [
+        (KneeModel::ContactPoints(LCP), [(0, 20), (5, 20), (10, 25)]),
+        (KneeModel::Spp, [(5, 20), (10, 20), (10, 25)]),
+    ];
+    for (knee, pairs) in cases {
+        let mut model = Model::from_reference(&synthetic_reference(Side::Right), knee).unwrap();
+        let weights: Vec<(String, f64)> = model
+            .marker_names()
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.to_string(), if i % 3 == 0 { 1000.0 } else { 1.0 }))
+            .collect();
+        model.set_marker_weights(&weights).unwrap();
+        let motion = synthetic_motion(&model, 40);
+        let mut markers = markers_of(&model, &motion);
+        let mut rng = crate::msk::test_support::Rng::new(5);
+        for p in &mut markers.positions_m {
+            for c in p.iter_mut() {
+                *c += rng.uniform(-0.005, 0.005);
+            }
+        }
+        let positions = |f: usize| -> Vec<Option<Vector3<f64>>> {
+            (0..model.markers().len())
+                .map(|i| markers.get(f, i).map(Vector3::from))
+                .collect()
+        };
+        let safe = MkoOptions::default();
+        let plain = MkoOptions {
+            line_search: false,
+            ..safe
+        };
+        for (from, to) in pairs {
+            let previous = solve_frame(&model, &positions(from), None, &safe).unwrap();
+            let start = (previous.q, previous.lambda);
+            let cold = solve_frame(&model, &positions(to), None, &safe).unwrap();
+            assert_eq!(cold.status, FrameStatus::Converged);
+            let warm = solve_frame(&model, &positions(to), Some(&start), &safe).unwrap();
+            assert_eq!(warm.status, FrameStatus::Converged, "{from} → {to}");
+            let e = max_error(&warm.q, &cold.q);
+            assert!(e <= 1e-9, "{from} → {to}: {e:e}");
+            let naive = solve_frame(&model, &positions(to), Some(&start), &plain).unwrap();
+            assert!(
+                naive.status != FrameStatus::Converged || max_error(&naive.q, &cold.q) > 0.1,
+                "{from} → {to}: plain Newton found the minimum too"
+            );
+        }
+    }
+}
+
+/// Weights enter the objective: a heavy marker pulls the solution towards itself (its residual
+/// drops) and scaling every weight by the same factor changes nothing; a bad weight is an error
+/// naming the marker.
+#[test]
+fn marker_weights_shape_the_objective() {
+    let mut model =
+        Model::from_reference(&synthetic_reference(Side::Right), KneeModel::Spp).unwrap();
+    let motion = synthetic_motion(&model, 4);
+    let mut markers = markers_of(&model, &motion);
+    let mut rng = crate::msk::test_support::Rng::new(11);
+    for p in &mut markers.positions_m {
+        for c in p.iter_mut() {
+            *c += rng.uniform(-0.005, 0.005);
+        }
+    }
+    let solve =
+        |model: &Model| solve_trial(model, &markers, &MkoOptions::default(), |_| {}).unwrap();
+    let even = solve(&model);
+    let heavy = "RThighLateral";
+    let idx = markers.index_of(heavy).unwrap();
+    let all: Vec<(String, f64)> = model
+        .marker_names()
+        .iter()
+        .map(|n| (n.to_string(), 7.0))
+        .collect();
+    let mut scaled = model.clone();
+    scaled.set_marker_weights(&all).unwrap();
+    let same = solve(&scaled);
+    model
+        .set_marker_weights(&[(heavy.to_string(), 1000.0), ("NotInTheModel".into(), 2.0)])
+        .unwrap();
+    let weighted = solve(&model);
+    for f in 0..4 {
+        assert_eq!(weighted.frames[f].status, FrameStatus::Converged);
+        assert!(
+            max_error(&same.frames[f].q, &even.frames[f].q) <= 1e-9,
+            "frame {f}"
+        );
+        let (before, after) = (
+            even.marker_residual_m[f][idx],
+            weighted.marker_residual_m[f][idx],
+        );
+        assert!(after < 0.1 * before, "frame {f}: {after} vs {before}");
+    }
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let e = model
+            .set_marker_weights(&[("RShankLateral".into(), bad)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("RShankLateral"), "{e}");
+    }
+    // Nothing changed by the rejected calls.
+    assert_eq!(model.markers()[idx].weight.to_bits(), 1000.0f64.to_bits());
+}
