@@ -32,8 +32,8 @@
 //!   (`host/examples/estimator_steps.rs`), of which ≈ 17 000 in the solver.
 //!
 //! # Size
-//! `size_of::<DefaultEstimator>()` = **3104 bytes** on every target (checked at compile time
-//! by [`DEFAULT_ESTIMATOR_BYTES`]); 1756 of them are the solver's workspace
+//! `size_of::<DefaultEstimator>()` = **3108 bytes** on every target (checked at compile time
+//! by [`DEFAULT_ESTIMATOR_BYTES`]); 1760 of them are the solver's workspace
 //! ([`crate::qp::KNEE_SOLVER_F32_BYTES`]). A step also puts the QP (≈ 0.8 kB) and the solver's
 //! setup scratch (≈ N² floats) on the stack.
 
@@ -168,18 +168,55 @@ pub struct Estimator<const K: usize, const N: usize> {
 impl<const K: usize, const N: usize> Estimator<K, N> {
     /// An estimator for a configuration, which is validated first.
     pub fn new(config: &DeviceConfig<K>) -> Result<Self, ConfigError> {
+        Self::check_config(config)?;
+        Ok(Self::from_valid(config))
+    }
+
+    /// Builds the estimator for `config` in `slot`, or reconfigures the one already there, in
+    /// place: on a device with 16 KiB of RAM a second 3 kB estimator (a temporary moved into
+    /// place) does not fit beside the first. The configuration is validated first; if it is
+    /// rejected `slot` is left exactly as it was (the old configuration stays active). Either
+    /// way the result starts like [`new`](Self::new) (cold, no last good estimate).
+    pub fn configure_in<'a>(
+        slot: &'a mut Option<Self>,
+        config: &DeviceConfig<K>,
+    ) -> Result<&'a mut Self, ConfigError> {
+        Self::check_config(config)?;
+        Ok(match slot {
+            Some(estimator) => {
+                estimator.model = config.model;
+                estimator.trajectory = config.trajectory;
+                estimator.limits = config.limits;
+                // Checked by `check_config`: cannot fail here.
+                let _ = estimator.solver.set_settings(config.limits.settings());
+                estimator.reset();
+                estimator
+            }
+            None => slot.insert(Self::from_valid(config)),
+        })
+    }
+
+    fn check_config(config: &DeviceConfig<K>) -> Result<(), ConfigError> {
         const { assert!(N == K + 2, "Estimator<K, N> needs N = K + 2") };
         config.validate()?;
-        let solver = Solver::new(config.limits.settings())
-            .map_err(|_| ConfigError::Limits(crate::config::LimitsError::Iterations))?;
-        Ok(Self {
+        config
+            .limits
+            .settings()
+            .validate()
+            .map_err(|_| ConfigError::Limits(crate::config::LimitsError::Iterations))
+    }
+
+    /// The estimator of a configuration that passed [`check_config`](Self::check_config);
+    /// infallible, so that it is written straight into its destination.
+    fn from_valid(config: &DeviceConfig<K>) -> Self {
+        Self {
             model: config.model,
             trajectory: config.trajectory,
             limits: config.limits,
-            solver,
+            solver: Solver::with_valid_settings(config.limits.settings()),
             warm: None,
             last_good: Estimate::initial(EstimateStatus::Qp(Status::Solved)),
-        })
+        }
     }
 
     /// The limits in use.
@@ -307,11 +344,22 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
     }
 }
 
+impl DefaultEstimator {
+    /// [`step`](Estimator::step) of the default model as a non-generic function, so that it is
+    /// compiled here, with genu-core's optimisation level: a firmware whose own crates are
+    /// optimised for size (generic code is compiled in the crate that instantiates it) calls
+    /// this and keeps the fast solver.
+    #[inline(never)]
+    pub fn step_default(&mut self, sample: &Sample) -> DefaultEstimate {
+        self.step(sample)
+    }
+}
+
 /// Bytes of the default estimator's state.
 pub const DEFAULT_ESTIMATOR_BYTES: usize = core::mem::size_of::<DefaultEstimator>();
 
 const _: () = assert!(
-    DEFAULT_ESTIMATOR_BYTES == 3104,
+    DEFAULT_ESTIMATOR_BYTES == 3108,
     "DefaultEstimator changed size: update the docs"
 );
 

@@ -16,7 +16,10 @@
 //! 1. **Setup** (every call): check finiteness and side order, Cholesky `H = RᵀR`, form R⁻¹,
 //!    `U = A R⁻¹` and `x0 = −H⁻¹f`. The QP becomes the least-distance problem
 //!    `min ½‖u‖²` s.t. `U_c u ≤ b_c − a_c·x0` with `x = R⁻¹u + x0`; a bound on `x_i` has
-//!    `U_c` = row i of R⁻¹, so bounds cost no storage (module `ldp`).
+//!    `U_c` = row i of R⁻¹, so bounds cost no storage (module `ldp`). A diagonal H (the
+//!    reduced knee model's) skips the factorisation: R⁻¹ = diag(1/√h_ii), the same values the
+//!    general path computes (on the og3 stream under QEMU it cut the mean step from ≈ 26 200 to
+//!    ≈ 17 200 Cortex-M4 instructions).
 //! 2. **Start**: the working set W holds every equality, plus the given warm set; all
 //!    multipliers start at zero, which is dual feasible.
 //! 3. **Iterate** on the dual, `min ½ yᵀ G y + dᵀ y` over W with `G = U_W U_Wᵀ`:
@@ -54,8 +57,8 @@
 //! side, free for equalities (see [`Solution`]).
 //!
 //! # Size
-//! `size_of::<Solver<f32, 12, 3>>()` = **1756 bytes** on every target (u16 indices, no
-//! `usize` fields); a compile-time assertion keeps it so (`Solver<f64, 12, 3>`: 3416 bytes).
+//! `size_of::<Solver<f32, 12, 3>>()` = **1760 bytes** on every target (u16 indices, no
+//! `usize` fields); a compile-time assertion keeps it so (`Solver<f64, 12, 3>`: 3424 bytes).
 //! A solve also puts about N² scalars on the stack (the Cholesky factor during setup).
 //!
 //! # Modules
@@ -81,7 +84,7 @@ pub use status::{Solution, Start, Status};
 pub const KNEE_SOLVER_F32_BYTES: usize = core::mem::size_of::<Solver<f32, 12, 3>>();
 
 const _: () = assert!(
-    KNEE_SOLVER_F32_BYTES == 1756,
+    KNEE_SOLVER_F32_BYTES == 1760,
     "Solver<f32, 12, 3> changed size: update the docs"
 );
 

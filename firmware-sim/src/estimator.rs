@@ -1,7 +1,7 @@
 //! genu-core's estimator as the loop's [`Model`].
 
 use genu_core::config::{ConfigError, DeviceConfig};
-use genu_core::estimator::{Estimator, Sample};
+use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator, Estimator, Sample};
 
 use crate::{CONFIG_CAPACITY, Input, Model, Output};
 
@@ -24,27 +24,38 @@ pub fn config_error_detail(error: &ConfigError) -> u32 {
     }
 }
 
-impl<const K: usize, const N: usize> Model for Estimator<K, N> {
+/// The default model: the firmware's. Not generic, so that its step is
+/// [`DefaultEstimator::step_default`], compiled in genu-core at full speed even when the
+/// firmware's own crates are optimised for size (`firmware-sim/qemu`).
+impl Model for DefaultEstimator {
     fn from_config(bytes: &[u8]) -> Result<Self, u32> {
+        let mut slot = None;
+        Self::configure(&mut slot, bytes)?;
+        slot.ok_or(0)
+    }
+
+    /// In place ([`Estimator::configure_in`]): only the decoded configuration (1.3 kB for the
+    /// default model) is on the stack besides the loop.
+    fn configure(slot: &mut Option<Self>, bytes: &[u8]) -> Result<(), u32> {
         const {
             assert!(
-                DeviceConfig::<K>::ENCODED_LEN <= CONFIG_CAPACITY,
+                DeviceConfig::<DEFAULT_GROUPS>::ENCODED_LEN <= CONFIG_CAPACITY,
                 "the device configuration does not fit the upload buffer"
             );
         };
-        let config = DeviceConfig::<K>::from_bytes(bytes).map_err(|e| config_error_detail(&e))?;
-        Estimator::new(&config).map_err(|e| config_error_detail(&e))
+        let config = DeviceConfig::<DEFAULT_GROUPS>::from_bytes(bytes)
+            .map_err(|e| config_error_detail(&e))?;
+        Estimator::configure_in(slot, &config)
+            .map(|_| ())
+            .map_err(|e| config_error_detail(&e))
     }
 
     fn step(&mut self, input: &Input) -> Output {
-        let estimate = Estimator::step(
-            self,
-            &Sample {
-                flexion_rad: input.flexion_rad,
-                force_n: input.force_n,
-                moment_nm: input.moment_nm,
-            },
-        );
+        let estimate = self.step_default(&Sample {
+            flexion_rad: input.flexion_rad,
+            force_n: input.force_n,
+            moment_nm: input.moment_nm,
+        });
         Output {
             medial_n: estimate.medial_n,
             lateral_n: estimate.lateral_n,

@@ -119,6 +119,8 @@ pub struct Counters {
     pub rx_errors: u32,
     /// Ticks run.
     pub ticks: u32,
+    /// `Hello`s answered (a host opening or closing a session; a test harness watches it).
+    pub hellos: u32,
 }
 
 impl Counters {
@@ -299,6 +301,7 @@ where
         };
         match message {
             Message::Hello { protocol_version } => {
+                self.counters.hellos = self.counters.hellos.wrapping_add(1);
                 if protocol_version == PROTOCOL_VERSION {
                     self.send_version();
                     let stats = self.counters.to_message();
@@ -345,36 +348,31 @@ where
     #[inline(never)]
     fn commit(&mut self) {
         let received = self.upload.received_len().unwrap_or(0) as u32;
-        let mut built: Option<M> = None;
         let mut detail = 0u32;
+        // The model is built in place (`Model::configure` leaves it untouched on error).
+        let model = &mut self.model;
         let result = self
             .upload
-            .commit_with(|bytes| match M::from_config(bytes) {
-                Ok(model) => {
-                    built = Some(model);
-                    Ok(())
-                }
+            .commit_with(|bytes| match M::configure(model, bytes) {
+                Ok(()) => Ok(()),
                 Err(code) => {
                     detail = code;
                     Err(FaultCode::ConfigInvalid)
                 }
             });
-        match (result, built) {
-            (Ok(_), Some(model)) => {
+        match result {
+            Ok(_) => {
                 // A new model starts a new stream: no held estimate, no schedule, queue emptied
                 // (its samples were meant for the old configuration).
-                self.model = Some(model);
                 self.held = None;
                 self.last_seq = None;
                 self.anchor = None;
                 self.queue.clear();
                 self.send_version();
             }
-            (Err(FaultCode::ConfigInvalid), _) => self.fault(FaultCode::ConfigInvalid, detail),
-            (Err(FaultCode::ConfigCrc), _) => self.fault(FaultCode::ConfigCrc, 0),
-            (Err(code), _) => self.fault(code, received),
-            // commit_with accepted without running the validator: cannot happen, refuse anyway.
-            (Ok(_), None) => self.fault(FaultCode::ConfigInvalid, 0),
+            Err(FaultCode::ConfigInvalid) => self.fault(FaultCode::ConfigInvalid, detail),
+            Err(FaultCode::ConfigCrc) => self.fault(FaultCode::ConfigCrc, 0),
+            Err(code) => self.fault(code, received),
         }
     }
 

@@ -42,6 +42,18 @@ pub trait Model: Sized {
     /// A validator-specific detail code, sent back in `Fault { ConfigInvalid, detail }`.
     fn from_config(bytes: &[u8]) -> Result<Self, u32>;
 
+    /// Builds the model for `bytes` into `slot` (what the loop calls on `ConfigCommit`). On
+    /// error `slot` must be left as it was: the old configuration stays active. The default
+    /// moves [`from_config`](Self::from_config)'s value in; a model too large to exist twice on
+    /// the device's stack overrides it to build in place.
+    ///
+    /// # Errors
+    /// As [`from_config`](Self::from_config).
+    fn configure(slot: &mut Option<Self>, bytes: &[u8]) -> Result<(), u32> {
+        *slot = Some(Self::from_config(bytes)?);
+        Ok(())
+    }
+
     /// Estimates the contact forces for one sample.
     fn step(&mut self, input: &Input) -> Output;
 

@@ -5,7 +5,10 @@
 //! - [`device`]: the firmware side. [`PortLink`] turns a serial port (a real one, or one end of
 //!   a `serialport::TTYPort::pair()` pseudo-terminal) into the `embedded-io` link the
 //!   [`genu_firmware_sim::Firmware`] loop reads; [`HostClock`] is its clock; [`spawn_device`]
-//!   runs the loop in a thread, in real time or as fast as the samples come.
+//!   runs the loop in a thread, in real time or as fast as the samples come;
+//!   [`run_stdio_device`] runs it on this process's stdin/stdout ([`StdioLink`]).
+//! - [`process`]: a device that is another process on stdin/stdout (`stdio:COMMAND`: a host
+//!   loop run by `genu device`, or the Cortex-M4F firmware under QEMU).
 //! - [`session`]: the host side. [`Session`] writes frames (each led by a `0x00`, so that a
 //!   corrupted predecessor costs only itself), reads and decodes the device's frames in a
 //!   thread, uploads a configuration, streams samples with a window of samples in flight, and
@@ -16,10 +19,14 @@
 //! The link itself is genu_core::wire's: COBS(postcard ‖ CRC-32) ‖ 0x00.
 
 pub mod device;
+pub mod process;
 pub mod replay;
 pub mod session;
 
-pub use device::{DeviceHandle, DeviceOptions, HostClock, PortLink, spawn_device};
+pub use device::{
+    DeviceHandle, DeviceOptions, HostClock, PortLink, StdioLink, run_stdio_device, spawn_device,
+};
+pub use process::{DeviceProcess, ProcessInput, STDIO_PREFIX};
 pub use session::{
     EstimateFrame, FrameSink, Session, StreamOptions, StreamRecord, TimedSample, open_pty,
 };
@@ -87,6 +94,14 @@ pub enum LinkError {
     Csv {
         /// The file.
         path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The device process could not be started or waited for.
+    #[error("device command `{command}`: {source}")]
+    Spawn {
+        /// The command.
+        command: String,
         /// Why.
         source: std::io::Error,
     },

@@ -277,3 +277,36 @@ fn worst_case_iterations_over_a_grid() {
     // Loads within the stand-in's strength: most of the grid must be feasible.
     assert!(solved * 10 >= total * 8, "{solved}/{total}");
 }
+
+/// `configure_in` builds in place an estimator that behaves like `new`'s, reconfigures one
+/// already there (forgetting its warm start), and leaves the slot untouched on a bad config.
+#[test]
+fn configure_in_builds_reconfigures_and_keeps_the_old_configuration_on_error() {
+    let config = stand_in::config(BODY_WEIGHT_N);
+    let s = sample(25.0, -900.0, -25.0, 30.0);
+    let mut slot = None;
+    let reference = estimator().step(&s);
+    let built = DefaultEstimator::configure_in(&mut slot, &config)
+        .unwrap()
+        .step(&s);
+    assert_eq!(bits(&built), bits(&reference));
+    assert_eq!(built.start, Start::Cold);
+
+    let heavier = stand_in::config(2.0 * BODY_WEIGHT_N);
+    let e = DefaultEstimator::configure_in(&mut slot, &heavier)
+        .unwrap()
+        .step(&s);
+    let fresh = DefaultEstimator::new(&heavier).unwrap().step(&s);
+    assert_eq!((bits(&e), e.start), (bits(&fresh), Start::Cold));
+
+    let mut bad = config;
+    bad.limits.max_iterations = 0;
+    assert!(DefaultEstimator::configure_in(&mut slot, &bad).is_err());
+    // Still the heavier configuration, warm from its last sample (same optimum, other
+    // rounding than the cold solve: a few ulp).
+    let e = slot.as_mut().unwrap().step(&s);
+    assert_eq!(e.start, Start::Warm);
+    for (a, b) in [(e.medial_n, fresh.medial_n), (e.lateral_n, fresh.lateral_n)] {
+        assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{a} vs {b}");
+    }
+}

@@ -33,6 +33,8 @@ pub(crate) struct Ldp<T, const N: usize, const M: usize> {
     pub(crate) x0: [T; N],
     /// `A x0`.
     Ax0: [T; M],
+    /// H, hence R⁻¹, is diagonal: a bound's transformed row is one entry.
+    diagonal: bool,
 }
 
 impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
@@ -43,6 +45,7 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
             U: [[T::ZERO; N]; M],
             x0: [T::ZERO; N],
             Ax0: [T::ZERO; M],
+            diagonal: false,
         }
     }
 
@@ -51,6 +54,10 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
     /// `pivot_tol · H_jj`, `NumericalError` if anything overflows.
     pub(crate) fn setup(&mut self, p: &Problem<T, N, M>, pivot_tol: T) -> Result<(), Status> {
         let H = &p.H;
+        self.diagonal = is_diagonal(H);
+        if self.diagonal {
+            return self.setup_diagonal(p);
+        }
         // Cholesky H = RᵀR, row j of R from the upper triangle of H.
         let mut R = [[T::ZERO; N]; N];
         let mut rdiag_inv = [T::ZERO; N];
@@ -113,6 +120,36 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
             }
             *ax0 = dot(arow, &self.x0, 0);
         }
+        self.check_finite()
+    }
+
+    /// [`setup`](Self::setup) for a diagonal H (the reduced knee model's): R⁻¹ is the diagonal
+    /// of `1/√h_jj`, about 4N + M·N operations instead of N³/3. Every entry the general path
+    /// would compute as a sum is the same single product here (the other terms are exact
+    /// zeros), so both paths give the same values, up to the sign of zero entries.
+    fn setup_diagonal(&mut self, p: &Problem<T, N, M>) -> Result<(), Status> {
+        self.Rinv = [[T::ZERO; N]; N];
+        for j in 0..N {
+            let h = p.H[j][j];
+            // Only the sign test: `pivot_tol · h < h` for any pivot_tol < 1.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take the rejecting branch
+            if !(h > T::ZERO) {
+                return Err(Status::NotPositiveDefinite);
+            }
+            let inv = T::ONE / h.sqrt();
+            self.Rinv[j][j] = inv;
+            self.x0[j] = -(inv * (inv * p.f[j]));
+        }
+        for ((urow, arow), ax0) in self.U.iter_mut().zip(&p.A).zip(self.Ax0.iter_mut()) {
+            for c in 0..N {
+                urow[c] = arow[c] * self.Rinv[c][c];
+            }
+            *ax0 = dot(arow, &self.x0, 0);
+        }
+        self.check_finite()
+    }
+
+    fn check_finite(&self) -> Result<(), Status> {
         let finite = |s: &[T]| s.iter().all(|v| v.is_finite());
         if self.Rinv.iter().all(|r| finite(r))
             && self.U.iter().all(|r| finite(r))
@@ -125,35 +162,37 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
         }
     }
 
-    /// The transformed row of `c` and its first possibly non-zero column.
-    /// (Out-of-range indices, which the solver never builds, read as a zero row: start N.)
-    fn row(&self, c: Cref) -> (&[T; N], usize) {
+    /// The transformed row of `c` and the span `start..end` of its possibly non-zero columns
+    /// (a bound's row of R⁻¹ starts at its diagonal, and is only that entry when R⁻¹ is
+    /// diagonal). Products over the rest would only add exact zeros.
+    /// (Out-of-range indices, which the solver never builds, read as an empty row.)
+    fn row(&self, c: Cref) -> (&[T; N], usize, usize) {
         match c {
             Cref::Bound(i) => {
                 let i = usize::from(i);
                 match self.Rinv.get(i) {
-                    Some(r) => (r, i),
-                    None => (&self.x0, N),
+                    Some(r) => (r, i, if self.diagonal { i + 1 } else { N }),
+                    None => (&self.x0, N, N),
                 }
             }
             Cref::Row(i) => match self.U.get(usize::from(i)) {
-                Some(r) => (r, 0),
-                None => (&self.x0, N),
+                Some(r) => (r, 0, N),
+                None => (&self.x0, N, N),
             },
         }
     }
 
     /// Gram entry `U_a · U_b`.
     pub(crate) fn gram(&self, a: Cref, b: Cref) -> T {
-        let (ra, sa) = self.row(a);
-        let (rb, sb) = self.row(b);
-        dot(ra, rb, sa.max(sb))
+        let (ra, sa, ea) = self.row(a);
+        let (rb, sb, eb) = self.row(b);
+        dot_span(ra, rb, sa.max(sb), ea.min(eb))
     }
 
     /// `u -= y · U_c`.
     pub(crate) fn sub_scaled(&self, u: &mut [T; N], y: T, c: Cref) {
-        let (r, start) = self.row(c);
-        for (ui, &ri) in u.iter_mut().zip(r).skip(start) {
+        let (r, start, end) = self.row(c);
+        for (ui, &ri) in u.iter_mut().zip(r).take(end).skip(start) {
             *ui -= y * ri;
         }
     }
@@ -162,7 +201,8 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
     pub(crate) fn primal(&self, u: &[T; N]) -> [T; N] {
         let mut x = self.x0;
         for (i, (xi, row)) in x.iter_mut().zip(&self.Rinv).enumerate() {
-            *xi += dot(row, u, i);
+            let end = if self.diagonal { i + 1 } else { N };
+            *xi += dot_span(row, u, i, end);
         }
         x
     }
@@ -177,10 +217,27 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
     }
 }
 
+/// `Σ_{start ≤ k < end} a_k b_k`.
+fn dot_span<T: Real>(a: &[T], b: &[T], start: usize, end: usize) -> T {
+    a.iter()
+        .zip(b)
+        .take(end)
+        .skip(start)
+        .fold(T::ZERO, |s, (&x, &y)| s + x * y)
+}
+
 /// `Σ_{k ≥ start} a_k b_k`.
 pub(crate) fn dot<T: Real>(a: &[T], b: &[T], start: usize) -> T {
     a.iter()
         .zip(b)
         .skip(start)
         .fold(T::ZERO, |s, (&x, &y)| s + x * y)
+}
+
+/// Whether every entry above the diagonal is zero (the solver reads only the upper triangle).
+#[allow(clippy::float_cmp)] // exact zeros are what makes the shortcut exact
+fn is_diagonal<T: Real, const N: usize>(H: &[[T; N]; N]) -> bool {
+    H.iter()
+        .enumerate()
+        .all(|(i, row)| row.iter().skip(i + 1).all(|&h| h == T::ZERO))
 }

@@ -31,7 +31,7 @@ enum Halt {
 ///
 /// Everything a solve reads is written by that solve, so identical inputs (problem, warm set,
 /// settings) give bit-identical outputs whatever was solved before.
-/// `size_of::<Solver<f32, 12, 3>>()` is 1756 bytes on every target (fixed-width fields).
+/// `size_of::<Solver<f32, 12, 3>>()` is 1760 bytes on every target (fixed-width fields).
 #[derive(Debug, Clone)]
 pub struct Solver<T, const N: usize, const M: usize> {
     settings: Settings<T>,
@@ -54,18 +54,24 @@ pub struct Solver<T, const N: usize, const M: usize> {
 impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
     /// A solver with validated settings.
     pub fn new(settings: Settings<T>) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        Ok(Self::with_valid_settings(settings))
+    }
+
+    /// [`new`](Self::new) for settings already validated: infallible, so a caller building the
+    /// solver inside a larger value gets it written in place (no `Result` temporary).
+    pub(crate) fn with_valid_settings(settings: Settings<T>) -> Self {
         const {
             assert!(
                 N <= u16::MAX as usize && M <= u16::MAX as usize,
                 "indices are u16"
             )
         };
-        settings.validate()?;
         let blank = Entry {
             c: Cref::Bound(0),
             side: Side::Inactive,
         };
-        Ok(Self {
+        Self {
             settings,
             ldp: Ldp::new(),
             ldl: Ldl::new(),
@@ -75,7 +81,15 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
             ystar: [T::ZERO; N],
             x: [T::ZERO; N],
             sides: ActiveSet::default(),
-        })
+        }
+    }
+
+    /// Replaces the settings (validated first; on error the old ones stay). The workspace needs
+    /// no reset: a solve reads only what it wrote.
+    pub fn set_settings(&mut self, settings: Settings<T>) -> Result<(), SettingsError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
     }
 
     /// The settings in use.
@@ -484,12 +498,12 @@ fn max<T: Real>(a: T, b: T) -> T {
     if a > b { a } else { b }
 }
 
-#[allow(clippy::cast_possible_truncation)] // i < N ≤ u16::MAX (asserted in `Solver::new`)
+#[allow(clippy::cast_possible_truncation)] // i < N ≤ u16::MAX (asserted in `Solver::with_valid_settings`)
 fn bound(i: usize) -> Cref {
     Cref::Bound(i as u16)
 }
 
-#[allow(clippy::cast_possible_truncation)] // i < M ≤ u16::MAX (asserted in `Solver::new`)
+#[allow(clippy::cast_possible_truncation)] // i < M ≤ u16::MAX (asserted in `Solver::with_valid_settings`)
 fn row(i: usize) -> Cref {
     Cref::Row(i as u16)
 }

@@ -1,15 +1,17 @@
-//! genu's firmware loop on an emulated Cortex-M4F (QEMU `mps2-an386`), fed by an embedded stream.
+//! genu's firmware loop on an emulated Cortex-M4F (QEMU `mps2-an386`), bound to its UART.
 //!
-//! The binary plays both ends: it uploads the stand-in device configuration and streams the
-//! synthetic gait ([`genu_firmware_sim::gait`], computed on the target) into a
-//! [`MemLink`], runs [`Firmware::poll`] and [`Firmware::tick`] once per sample in simulated
-//! time (1 kHz), decodes the estimates coming back and prints them on semihosting stdout:
+//! This binary is only the device: [`Firmware`] running [`DefaultEstimator`] on UART0 (the
+//! CMSDK APB UART at `0x4000_4000`, QEMU's first serial port). The host drives it exactly as
+//! it drives a real device: `genu stream --port 'stdio:firmware-sim/qemu/qemu.sh ELF'` uploads
+//! a configuration through the wire protocol (`ConfigBegin` / `ConfigChunk` / `ConfigCommit`),
+//! streams the samples of a recorded-gait file, collects the estimates and compares them with
+//! the estimator run in-process. `.ci/run` does so on the JW og3 fixtures. No test data is in
+//! the firmware, so its size is the device's.
 //!
-//! ```text
-//! E <seq> <medial_n> <lateral_n> <total_n> <status> <iterations> <flags>   (hex; forces as f32 bits)
-//! ```
-//! then a summary (`S key value` lines). `firmware-sim/examples/reference.rs` prints the same
-//! `E` lines from the host build, and `.ci/run` diffs the two.
+//! Time is simulated, as in `genu stream --port pty`: one tick (one period of simulated time)
+//! per queued sample. When the host says `Hello` after samples were solved (the closing
+//! `Stats` request of `genu stream`), the binary writes a report on semihosting (`S key value`
+//! lines; `qemu.sh` sends them to stderr) and ends the emulation.
 //!
 //! # Instructions per step
 //! QEMU runs with `-icount shift=0`: every instruction advances the virtual clock by 1 ns.
@@ -17,16 +19,16 @@
 //! tick per 40 instructions. The ratio is calibrated at start-up on `cortex_m::asm::delay`,
 //! whose loop is two instructions per iteration (`subs`, `bne`): two delays of different length
 //! give `instructions / tick` free of the call overhead. The clock extends the 24-bit counter in
-//! software and reports instructions; the loop puts the solve's count in
-//! `Estimate.solve_cycles`, and the whole `poll + tick` is measured here. Resolution: one tick
-//! (40 instructions).
+//! software and reports instructions; the loop puts each solve's count (`Estimator::step`) in
+//! `Estimate.solve_cycles`, which the host reads; the whole `tick` (solve, encoding, UART
+//! writes) is measured here. Resolution: one SysTick tick (40 instructions).
 //!
 //! # Stack
 //! The stack is painted with `0xA5A5A5A5` from the end of `.uninit` up to just below `main`'s
-//! frame before anything runs; the deepest overwritten word after the run is the high-water
-//! mark, reported from the top of RAM (it includes `main`'s frame, where the firmware state
-//! lives). It is measured twice: up to the end of the configuration upload (a one-off peak),
-//! then, after repainting, over the streaming loop.
+//! frame before anything runs; the deepest overwritten word is the high-water mark, reported
+//! from the top of RAM (it includes `main`'s frame, where the firmware state lives). It is
+//! measured twice: up to the first accepted configuration (a one-off peak), then, after
+//! repainting, over the streaming.
 //!
 //! # Panics
 //! The panic handler calls a symbol that does not exist, so the release build links only if the
@@ -39,23 +41,15 @@ use core::panic::PanicInfo;
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
-use cortex_m_semihosting::{debug, hio};
+use cortex_m_semihosting::debug;
 
-use genu_core::config::DeviceConfig;
-use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
-use genu_core::reduced::stand_in;
-use genu_core::wire::{
-    self, CONFIG_CHUNK_LEN, CRC, MAX_FRAME_LEN, Message, MessageAccumulator, estimate_status,
-};
-use genu_firmware_sim::{Clock, Firmware, LoopConfig, MemLink, gait};
+use genu_core::estimator::DefaultEstimator;
+use genu_firmware_sim::{Clock, Firmware, LoopConfig};
 
-/// Samples streamed (2.7 strides at 1 kHz).
-const SAMPLES: u32 = 3000;
+/// The device's tick rate (its fastest); in simulated time any slower stream is served too.
 const RATE_HZ: u32 = 1000;
-const BODY_WEIGHT_N: f32 = 700.0;
 /// The per-step instruction target of the issue; solves above it count as deadline misses.
 const STEP_TARGET_INSTRUCTIONS: u32 = 20_000;
-const CONFIG_LEN: usize = DeviceConfig::<DEFAULT_GROUPS>::ENCODED_LEN;
 
 #[panic_handler]
 fn panic(_: &PanicInfo<'_>) -> ! {
@@ -184,21 +178,10 @@ impl Line {
         self
     }
 
-    fn hex(&mut self, value: u32, digits: u32) -> &mut Self {
-        self.str(" ");
-        for i in (0..digits).rev() {
-            let nibble = ((value >> (4 * i)) & 0xF) as usize;
-            let digit = b"0123456789abcdef".get(nibble).copied().unwrap_or(b'?');
-            if let Some(slot) = self.buf.get_mut(self.len) {
-                *slot = digit;
-                self.len += 1;
-            }
-        }
-        self
-    }
-
-    fn dec(&mut self, mut value: u64) -> &mut Self {
-        let mut digits = [0u8; 20];
+    /// `value` in decimal (u32: the M4 divides those in hardware, u64 would link a soft
+    /// division routine).
+    fn dec(&mut self, mut value: u32) -> &mut Self {
+        let mut digits = [0u8; 10];
         let mut n = 0;
         loop {
             if let Some(d) = digits.get_mut(n) {
@@ -221,40 +204,127 @@ impl Line {
         self
     }
 
-    fn emit(&mut self, out: &mut Option<hio::HostStream>) {
+    /// Writes the line to the semihosting console (`SYS_WRITE0`, which QEMU sends to the
+    /// `chardev` of `-semihosting-config`; a `:tt` file handle would go to QEMU's stdout, which
+    /// is the UART's).
+    fn emit(&mut self) {
         self.str("\n");
-        if let Some(out) = out.as_mut() {
-            let _ = out.write_all(self.buf.get(..self.len).unwrap_or(&[]));
+        let end = self.len.min(self.buf.len() - 1);
+        if let Some(nul) = self.buf.get_mut(end) {
+            *nul = 0;
+        }
+        // SAFETY: the buffer is NUL-terminated and outlives the call, which only reads it.
+        #[allow(unsafe_code)]
+        unsafe {
+            cortex_m_semihosting::syscall1(
+                cortex_m_semihosting::nr::WRITE0,
+                self.buf.as_ptr() as usize,
+            );
         }
         self.len = 0;
     }
 }
 
-type Rig = Firmware<MemLink<512>, QemuClock, DefaultEstimator>;
+mod uart {
+    //! UART0 of the board (CMSDK APB UART) as the firmware's `embedded-io` link.
+    use core::convert::Infallible;
+    use core::ptr::{read_volatile, write_volatile};
 
-#[inline(never)]
-fn send(fw: &mut Rig, message: &Message) {
-    let mut buf = [0u8; MAX_FRAME_LEN];
-    if let Ok(frame) = wire::encode(message, &mut buf) {
-        fw.link_mut().host_write(frame);
+    const BASE: usize = 0x4000_4000;
+    const DATA: usize = BASE;
+    const STATE: usize = BASE + 0x04;
+    const CTRL: usize = BASE + 0x08;
+    const BAUDDIV: usize = BASE + 0x10;
+    const TX_FULL: u32 = 1;
+    const RX_FULL: u32 = 2;
+
+    /// The UART; [`Uart::enable`] turns on both directions.
+    #[derive(Debug)]
+    pub struct Uart(());
+
+    // SAFETY (every block below): aligned word accesses to the UART's documented registers,
+    // which exist on this board and have no memory semantics.
+    #[allow(unsafe_code)]
+    impl Uart {
+        pub fn enable() -> Self {
+            unsafe {
+                // The smallest divider the CMSDK UART accepts; the emulated line has no rate.
+                write_volatile(BAUDDIV as *mut u32, 16);
+                write_volatile(CTRL as *mut u32, 0b11);
+            }
+            Self(())
+        }
+
+        fn state(&self) -> u32 {
+            unsafe { read_volatile(STATE as *const u32) }
+        }
     }
-    fw.poll();
+
+    impl embedded_io::ErrorType for Uart {
+        type Error = Infallible;
+    }
+
+    impl embedded_io::ReadReady for Uart {
+        fn read_ready(&mut self) -> Result<bool, Infallible> {
+            Ok(self.state() & RX_FULL != 0)
+        }
+    }
+
+    impl embedded_io::Read for Uart {
+        /// The bytes received so far (at least none: the loop asks `read_ready` first).
+        fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {
+            let mut n = 0;
+            for slot in buf.iter_mut() {
+                if self.state() & RX_FULL == 0 {
+                    break;
+                }
+                #[allow(unsafe_code)]
+                let byte = unsafe { read_volatile(DATA as *const u32) };
+                *slot = byte as u8;
+                n += 1;
+            }
+            Ok(n)
+        }
+    }
+
+    impl embedded_io::Write for Uart {
+        fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+            for &b in buf {
+                while self.state() & TX_FULL != 0 {}
+                #[allow(unsafe_code)]
+                unsafe {
+                    write_volatile(DATA as *mut u32, u32::from(b));
+                }
+            }
+            Ok(buf.len())
+        }
+
+        fn flush(&mut self) -> Result<(), Infallible> {
+            Ok(())
+        }
+    }
 }
 
-fn fail(out: &mut Option<hio::HostStream>, what: &str) -> ! {
-    Line::new().str("FAIL ").str(what).emit(out);
+type Rig = Firmware<uart::Uart, QemuClock, DefaultEstimator>;
+
+fn fail(what: &str) -> ! {
+    Line::new().str("FAIL ").str(what).emit();
     debug::exit(debug::EXIT_FAILURE);
     loop {
         cortex_m::asm::nop();
     }
 }
 
+#[inline(never)]
+fn report(key: &str, value: u32) {
+    Line::new().str("S ").str(key).dec(value).emit();
+}
+
 #[entry]
 fn main() -> ! {
     stack::paint();
-    let mut out = hio::hstdout().ok();
     let Some(peripherals) = cortex_m::Peripherals::take() else {
-        fail(&mut out, "peripherals");
+        fail("peripherals");
     };
     let mut syst = peripherals.SYST;
     syst.set_clock_source(SystClkSource::Core);
@@ -274,198 +344,74 @@ fn main() -> ! {
         ticks_of_delay(&mut clock, n2),
     );
     let Some(dt) = t2.checked_sub(t1).filter(|&d| d > 0) else {
-        fail(&mut out, "calibration: SysTick does not count");
+        fail("calibration: SysTick does not count");
     };
-    clock.instructions_per_tick_q16 = ((2 * u64::from(n2 - n1)) << 16) / dt;
-    Line::new()
-        .str("S instructions_per_systick_q16")
-        .dec(clock.instructions_per_tick_q16)
-        .emit(&mut out);
+    // (2 (n2 − n1) / dt) in Q16.16, in u32 steps (dt ≈ 10⁴ ticks, the remainder shifted by 16
+    // fits).
+    let (Ok(dt), instructions) = (u32::try_from(dt), 2 * (n2 - n1)) else {
+        fail("calibration: SysTick too slow");
+    };
+    let q16 = ((instructions / dt) << 16) | (((instructions % dt) << 16) / dt);
+    clock.instructions_per_tick_q16 = u64::from(q16);
 
     let config = LoopConfig {
         deadline_cycles: STEP_TARGET_INSTRUCTIONS,
         ..LoopConfig::new(RATE_HZ, 1)
     };
     // Used in place (a `let Ok(fw) = …` would move its 6 kB into a second stack slot).
-    let mut built = Rig::new(MemLink::new(), clock, config);
+    let mut built = Rig::new(uart::Uart::enable(), clock, config);
     let Ok(fw) = built.as_mut() else {
-        fail(&mut out, "loop config");
+        fail("loop config");
     };
 
-    let mut acc = MessageAccumulator::new();
-    let mut rx = [0u8; 128];
-    if !upload(fw, &mut acc) {
-        fail(&mut out, "configuration refused");
-    }
-
-    let setup_high_water = stack::high_water();
-    // Repaint: the streaming loop's own high-water mark, apart from the one-off upload.
-    stack::paint();
     let period_us = fw.loop_config().period_us();
-    let (mut solve_sum, mut solve_max, mut tick_sum, mut tick_max) = (0u64, 0u32, 0u64, 0u64);
-    let (mut estimates, mut solved) = (0u32, 0u32);
-    for seq in 0..SAMPLES {
-        let input = gait::sample(seq, RATE_HZ as f32, BODY_WEIGHT_N);
-        let mut buf = [0u8; MAX_FRAME_LEN];
-        let sample = Message::Sample {
-            seq,
-            time_us: u64::from(seq) * period_us,
-            flexion_rad: input.flexion_rad,
-            force_n: input.force_n,
-            moment_nm: input.moment_nm,
-        };
-        if let Ok(frame) = wire::encode(&sample, &mut buf) {
-            fw.link_mut().host_write(frame);
-        }
-        let start = fw.clock_mut().instructions();
+    let mut setup_high_water = None;
+    let (mut tick_sum, mut tick_max, mut ticks) = (0u64, 0u64, 0u64);
+    loop {
         fw.poll();
-        fw.tick();
-        let tick = fw.clock_mut().instructions() - start;
-        tick_sum += tick;
-        tick_max = tick_max.max(tick);
-        fw.clock_mut().now_us += period_us;
-        loop {
-            let n = fw.link_mut().host_read(&mut rx);
-            if n == 0 {
-                break;
-            }
-            for m in acc.feed(rx.get(..n).unwrap_or(&[])) {
-                if let Ok(Message::Estimate {
-                    seq,
-                    medial_n,
-                    lateral_n,
-                    total_n,
-                    status,
-                    iterations,
-                    solve_cycles,
-                    flags,
-                }) = m
-                {
-                    estimates += 1;
-                    solved += u32::from(status == estimate_status::SOLVED);
-                    solve_sum += u64::from(solve_cycles);
-                    solve_max = solve_max.max(solve_cycles);
-                    Line::new()
-                        .str("E")
-                        .hex(seq, 8)
-                        .hex(medial_n.to_bits(), 8)
-                        .hex(lateral_n.to_bits(), 8)
-                        .hex(total_n.to_bits(), 8)
-                        .hex(u32::from(status), 2)
-                        .hex(u32::from(iterations), 4)
-                        // DEADLINE_MISSED depends on the clock, not the numerics: left out.
-                        .hex(u32::from(flags & !wire::estimate_flags::DEADLINE_MISSED), 2)
-                        .emit(&mut out);
-                }
-            }
+        if setup_high_water.is_none() && fw.config_version().is_some() {
+            setup_high_water = Some(stack::high_water());
+            // Repaint: the streaming's own high-water mark, apart from the one-off upload.
+            stack::paint();
+        }
+        if fw.queued() > 0 {
+            let start = fw.clock_mut().instructions();
+            fw.tick();
+            let tick = fw.clock_mut().instructions() - start;
+            tick_sum += tick;
+            tick_max = tick_max.max(tick);
+            ticks += 1;
+            fw.clock_mut().now_us += period_us;
+        }
+        let c = *fw.counters();
+        if c.hellos > 0 && c.samples_solved > 0 {
+            break;
         }
     }
     let c = *fw.counters();
-    let n = u64::from(estimates.max(1));
-    Line::new()
-        .str("S samples")
-        .dec(u64::from(SAMPLES))
-        .emit(&mut out);
-    Line::new()
-        .str("S estimates")
-        .dec(u64::from(estimates))
-        .emit(&mut out);
-    Line::new()
-        .str("S solved")
-        .dec(u64::from(solved))
-        .emit(&mut out);
-    Line::new()
-        .str("S solve_instructions_mean")
-        .dec(solve_sum / n)
-        .emit(&mut out);
-    Line::new()
-        .str("S solve_instructions_worst")
-        .dec(u64::from(solve_max))
-        .emit(&mut out);
-    Line::new()
-        .str("S tick_instructions_mean")
-        .dec(tick_sum / n)
-        .emit(&mut out);
-    Line::new()
-        .str("S tick_instructions_worst")
-        .dec(tick_max)
-        .emit(&mut out);
-    Line::new()
-        .str("S solves_over_target")
-        .dec(u64::from(c.deadline_misses))
-        .emit(&mut out);
-    Line::new()
-        .str("S link_errors")
-        .dec(u64::from(
-            c.crc_errors + c.decode_errors + c.tx_errors + c.rx_errors,
-        ))
-        .emit(&mut out);
-    Line::new()
-        .str("S stack_high_water_loop_bytes")
-        .dec(stack::high_water() as u64)
-        .emit(&mut out);
-    Line::new()
-        .str("S stack_high_water_setup_bytes")
-        .dec(setup_high_water as u64)
-        .emit(&mut out);
-    let ok = estimates == SAMPLES && c.crc_errors + c.decode_errors + c.tx_errors == 0;
-    debug::exit(if ok {
-        debug::EXIT_SUCCESS
-    } else {
-        debug::EXIT_FAILURE
-    });
+    let sat = |v: u64| u32::try_from(v).unwrap_or(u32::MAX);
+    report("instructions_per_systick_q16", q16);
+    report("samples_solved", c.samples_solved);
+    report("estimates_sent", c.estimates_sent);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let mean = (tick_sum as f32 / ticks.max(1) as f32) as u32;
+    report("tick_instructions_mean", mean);
+    report("tick_instructions_worst", sat(tick_max));
+    report("solves_over_target", c.deadline_misses);
+    report(
+        "link_errors",
+        c.crc_errors + c.decode_errors + c.tx_errors + c.rx_errors,
+    );
+    report(
+        "stack_high_water_setup_bytes",
+        sat(setup_high_water.unwrap_or(0) as u64),
+    );
+    report(
+        "stack_high_water_loop_bytes",
+        sat(stack::high_water() as u64),
+    );
+    debug::exit(debug::EXIT_SUCCESS);
     loop {
         cortex_m::asm::nop();
-    }
-}
-
-/// Uploads the stand-in configuration; whether the device accepted it. Out of line so that the
-/// encoded record does not stay on `main`'s frame.
-#[inline(never)]
-fn upload(fw: &mut Rig, acc: &mut MessageAccumulator) -> bool {
-    let mut bytes = [0u8; CONFIG_LEN];
-    if stand_in::config(BODY_WEIGHT_N)
-        .to_bytes(&mut bytes)
-        .is_err()
-    {
-        return false;
-    }
-    send(
-        fw,
-        &Message::ConfigBegin {
-            total_len: CONFIG_LEN as u32,
-            crc32: CRC.checksum(&bytes),
-            config_version: 1,
-        },
-    );
-    for (i, chunk) in bytes.chunks(CONFIG_CHUNK_LEN).enumerate() {
-        let Ok(data) = heapless::Vec::from_slice(chunk) else {
-            return false;
-        };
-        send(
-            fw,
-            &Message::ConfigChunk {
-                offset: (i * CONFIG_CHUNK_LEN) as u32,
-                data,
-            },
-        );
-    }
-    send(fw, &Message::ConfigCommit);
-    let mut rx = [0u8; 128];
-    let mut accepted = false;
-    loop {
-        let n = fw.link_mut().host_read(&mut rx);
-        if n == 0 {
-            return accepted;
-        }
-        for m in acc.feed(rx.get(..n).unwrap_or(&[])) {
-            accepted |= matches!(
-                m,
-                Ok(Message::Version {
-                    config_version: 1,
-                    ..
-                })
-            );
-        }
     }
 }

@@ -78,6 +78,13 @@ enum Command {
     /// pseudo-terminal), collect its estimates and compare them with the estimator run
     /// in-process.
     Stream(StreamArgs),
+    /// Run genu's firmware loop (the default estimator) on stdin/stdout in simulated time, one
+    /// tick per sample, until stdin ends: a device for `genu stream --port 'stdio:genu device'`.
+    Device {
+        /// Tick rate (100–1000 Hz).
+        #[arg(long, default_value_t = 1000)]
+        tick_hz: u32,
+    },
     /// Compare two conditions of the same knee (two contact CSVs, B against A), posture by
     /// posture: contact-point shifts and change of minimum distance.
     Compare {
@@ -147,6 +154,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json,
         } => run_bench_qp(&input, &config, repetitions, json),
         Command::Stream(args) => run_stream(&args),
+        Command::Device { tick_hz } => {
+            let options = genu_host::link::DeviceOptions::simulated(tick_hz);
+            genu_host::link::run_stdio_device::<genu_core::estimator::DefaultEstimator>(options)
+                .context("cannot start the firmware loop")?;
+            Ok(())
+        }
         Command::Compare { a, b, out } => {
             let comparison = compare::compare_files(&a, &b).context("cannot compare")?;
             print!("{comparison}");
@@ -167,9 +180,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 /// The arguments of `genu stream`.
 #[derive(Debug, clap::Args)]
 struct StreamArgs {
-    /// The device: a serial port path, or `pty` to run genu's firmware loop (the estimator of
-    /// the configuration) on a pseudo-terminal.
-    #[arg(long, value_name = "PATH|pty")]
+    /// The device: a serial port path; `pty` to run genu's firmware loop (the estimator of
+    /// the configuration) on a pseudo-terminal; or `stdio:COMMAND`, a process (run by `sh -c`)
+    /// that speaks the protocol on its stdin/stdout, e.g. `stdio:genu device` or the QEMU
+    /// firmware (`stdio:firmware-sim/qemu/qemu.sh ELF`).
+    #[arg(long, value_name = "PATH|pty|stdio:COMMAND")]
     port: String,
     /// Baud rate of a serial port (ignored for `pty`).
     #[arg(long, default_value_t = 921_600)]
@@ -195,13 +210,99 @@ struct StreamArgs {
 
 /// `genu stream`: upload, replay, compare; a progress bar while it runs.
 fn run_stream(args: &StreamArgs) -> anyhow::Result<()> {
-    use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES, DefaultEstimator};
-    use genu_host::link::{self, DeviceOptions, Session, StreamOptions, replay};
+    use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES};
+    use genu_host::link::{self, Session, StreamOptions, replay};
 
     let samples = genu_host::stream::read(&args.input)?;
     let config = genu_host::device_config::read::<DEFAULT_GROUPS>(&args.config)?;
     let rate_hz = replay::stream_rate_hz(&samples)
         .with_context(|| format!("cannot stream {}", args.input.display()))?;
+    let bar = indicatif::ProgressBar::new(samples.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("stream {bar:40} {pos}/{len} samples {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let options = StreamOptions {
+        realtime: args.realtime,
+        ..StreamOptions::default()
+    };
+    let job = StreamJob {
+        args,
+        config: &config,
+        samples: &samples,
+        options: &options,
+        bar: &bar,
+    };
+    let (record, host_crc_errors) =
+        if let Some(command) = args.port.strip_prefix(link::STDIO_PREFIX) {
+            let (process, tx, rx) = link::DeviceProcess::spawn(command)?;
+            let mut session = Session::new(tx, rx);
+            let record = job.run(&mut session);
+            session.tx_mut().close();
+            let status = process.finish(std::time::Duration::from_secs(10))?;
+            let crc = session.counters().crc_errors;
+            drop(session);
+            let record = record?;
+            anyhow::ensure!(
+                status.success(),
+                "device command `{command}` ended with {status}"
+            );
+            (record, crc)
+        } else {
+            stream_serial(&job, rate_hz)?
+        };
+    bar.finish_and_clear();
+    let diff = replay::max_abs_diff_vs_in_process::<DEFAULT_GROUPS, DEFAULT_VARIABLES>(
+        &config, &samples, &record,
+    )?;
+    let summary = replay::summarize(&record, host_crc_errors, diff);
+    if let Some(out) = &args.out {
+        replay::write_csv(out, &samples, &record)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("{summary}");
+        if let Some(out) = &args.out {
+            println!("-> {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// What `genu stream` replays, over whichever session.
+struct StreamJob<'a> {
+    args: &'a StreamArgs,
+    config: &'a genu_core::config::DeviceConfig<{ genu_core::estimator::DEFAULT_GROUPS }>,
+    samples: &'a [genu_host::stream::StreamSample],
+    options: &'a genu_host::link::StreamOptions,
+    bar: &'a indicatif::ProgressBar,
+}
+
+impl StreamJob<'_> {
+    fn run<W: genu_host::link::FrameSink>(
+        &self,
+        session: &mut genu_host::link::Session<W>,
+    ) -> anyhow::Result<genu_host::link::StreamRecord> {
+        let (args, bar) = (self.args, self.bar);
+        genu_host::link::replay::replay(
+            session,
+            self.config,
+            self.samples,
+            self.options,
+            &mut |n| bar.set_position(n),
+        )
+        .with_context(|| format!("streaming {} to {}", args.input.display(), args.port))
+    }
+}
+
+/// `genu stream` on a serial port or a pty (the firmware loop in a thread).
+fn stream_serial(
+    job: &StreamJob<'_>,
+    rate_hz: u32,
+) -> anyhow::Result<(genu_host::link::StreamRecord, u64)> {
+    use genu_core::estimator::DefaultEstimator;
+    use genu_host::link::{self, DeviceOptions, Session};
+    let args = job.args;
     let (host, device) = if args.port == "pty" {
         let (host, device_end) = link::open_pty()?;
         let options = DeviceOptions {
@@ -226,39 +327,13 @@ fn run_stream(args: &StreamArgs) -> anyhow::Result<()> {
     };
     let tx = host.try_clone_native().map_err(link::LinkError::Pty)?;
     let mut session = Session::new(tx, host);
-    let bar = indicatif::ProgressBar::new(samples.len() as u64).with_style(
-        indicatif::ProgressStyle::with_template("stream {bar:40} {pos}/{len} samples {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let options = StreamOptions {
-        realtime: args.realtime,
-        ..StreamOptions::default()
-    };
-    let record = replay::replay(&mut session, &config, &samples, &options, &mut |n| {
-        bar.set_position(n);
-    })
-    .with_context(|| format!("streaming {} to {}", args.input.display(), args.port))?;
-    bar.finish_and_clear();
-    let diff = replay::max_abs_diff_vs_in_process::<DEFAULT_GROUPS, DEFAULT_VARIABLES>(
-        &config, &samples, &record,
-    )?;
-    let summary = replay::summarize(&record, session.counters().crc_errors, diff);
+    let record = job.run(&mut session)?;
+    let crc = session.counters().crc_errors;
     drop(session);
     if let Some(handle) = device {
         handle.stop();
     }
-    if let Some(out) = &args.out {
-        replay::write_csv(out, &samples, &record)?;
-    }
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        println!("{summary}");
-        if let Some(out) = &args.out {
-            println!("-> {}", out.display());
-        }
-    }
-    Ok(())
+    Ok((record, crc))
 }
 
 /// The arguments of `genu contact`.

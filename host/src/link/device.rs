@@ -1,8 +1,11 @@
-//! The firmware side of a host link: [`PortLink`], [`HostClock`] and [`spawn_device`].
+//! The firmware side of a host link: [`PortLink`], [`HostClock`] and [`spawn_device`] (a
+//! serial port or pty, in a thread), [`StdioLink`] and [`run_stdio_device`] (this process's
+//! stdin/stdout).
 
-use std::io;
-use std::sync::Arc;
+use std::collections::VecDeque;
+use std::io::{self, Read as _, Write as _};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
@@ -154,19 +157,140 @@ where
         Firmware::new(PortLink::new(port), clock, options.loop_config)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
-    let thread = thread::spawn(move || run(firmware, &flag, options.realtime));
+    let thread = thread::spawn(move || {
+        run(firmware, options.realtime, |_: &mut PortLink<P>| {
+            flag.load(Ordering::Relaxed)
+        })
+    });
     Ok(DeviceHandle { stop, thread })
 }
 
-fn run<P: SerialPort, M: Model>(
-    mut fw: Firmware<PortLink<P>, HostClock, M>,
-    stop: &AtomicBool,
+/// The firmware's link on this process's stdin and stdout: a thread reads stdin (which blocks)
+/// into a channel, so `read_ready` never blocks; frames go to stdout, flushed per frame.
+#[derive(Debug)]
+pub struct StdioLink {
+    rx: mpsc::Receiver<Vec<u8>>,
+    pending: VecDeque<u8>,
+    closed: bool,
+    out: io::Stdout,
+}
+
+impl StdioLink {
+    /// Starts the stdin reader.
+    pub fn new() -> Self {
+        let (tx, rx) = mpsc::channel();
+        thread::spawn(move || {
+            let mut stdin = io::stdin().lock();
+            let mut buf = [0u8; 512];
+            loop {
+                match stdin.read(&mut buf) {
+                    Ok(0) | Err(_) => return,
+                    Ok(n) => {
+                        if tx.send(buf[..n].to_vec()).is_err() {
+                            return;
+                        }
+                    }
+                }
+            }
+        });
+        Self {
+            rx,
+            pending: VecDeque::new(),
+            closed: false,
+            out: io::stdout(),
+        }
+    }
+
+    /// Whether stdin has ended and every byte of it was read.
+    pub fn is_closed(&self) -> bool {
+        self.closed && self.pending.is_empty()
+    }
+
+    fn fill(&mut self) {
+        loop {
+            match self.rx.try_recv() {
+                Ok(chunk) => self.pending.extend(chunk),
+                Err(mpsc::TryRecvError::Empty) => return,
+                Err(mpsc::TryRecvError::Disconnected) => {
+                    self.closed = true;
+                    return;
+                }
+            }
+        }
+    }
+}
+
+impl Default for StdioLink {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl embedded_io::ErrorType for StdioLink {
+    type Error = io::Error;
+}
+
+impl embedded_io::Read for StdioLink {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, io::Error> {
+        self.fill();
+        let n = buf.len().min(self.pending.len());
+        for (slot, byte) in buf.iter_mut().zip(self.pending.drain(..n)) {
+            *slot = byte;
+        }
+        Ok(n)
+    }
+}
+
+impl embedded_io::ReadReady for StdioLink {
+    fn read_ready(&mut self) -> Result<bool, io::Error> {
+        self.fill();
+        Ok(!self.pending.is_empty())
+    }
+}
+
+impl embedded_io::Write for StdioLink {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, io::Error> {
+        self.out.write(buf)
+    }
+
+    fn flush(&mut self) -> Result<(), io::Error> {
+        self.out.flush()
+    }
+}
+
+/// Runs the firmware loop for model `M` on stdin/stdout until stdin ends (what `genu device`
+/// does, for `genu stream --port stdio:COMMAND`); returns the final counters.
+///
+/// # Errors
+/// The loop configuration's range error.
+pub fn run_stdio_device<M: Model>(options: DeviceOptions) -> Result<Counters, LoopConfigError> {
+    let clock = if options.realtime {
+        HostClock::real()
+    } else {
+        HostClock::simulated()
+    };
+    let firmware: Firmware<StdioLink, HostClock, M> =
+        Firmware::new(StdioLink::new(), clock, options.loop_config)?;
+    Ok(run(firmware, options.realtime, |link: &mut StdioLink| {
+        link.is_closed()
+    }))
+}
+
+/// The loop of a host device: poll, and tick on the real clock or once per queued sample in
+/// simulated time, until `done` says the link is finished (and the queue is empty).
+fn run<L, M>(
+    mut fw: Firmware<L, HostClock, M>,
     realtime: bool,
-) -> Counters {
+    mut done: impl FnMut(&mut L) -> bool,
+) -> Counters
+where
+    L: embedded_io::Read + embedded_io::ReadReady + embedded_io::Write,
+    M: Model,
+{
     let period_us = fw.loop_config().period_us();
     let idle = Duration::from_micros(20);
     let mut next_tick_us = 0u64;
-    while !stop.load(Ordering::Relaxed) {
+    while !(done(fw.link_mut()) && fw.queued() == 0) {
         fw.poll();
         if realtime {
             let now = fw.clock_mut().now_us();

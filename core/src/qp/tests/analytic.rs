@@ -331,9 +331,9 @@ fn status_display_and_predicate() {
 #[test]
 fn knee_sized_f32_solver_size() {
     // Documented in the module docs; the RAM budget of the device.
-    assert_eq!(core::mem::size_of::<Solver<f32, 12, 3>>(), 1756);
-    assert_eq!(KNEE_SOLVER_F32_BYTES, 1756);
-    assert_eq!(core::mem::size_of::<Solver<f64, 12, 3>>(), 3416);
+    assert_eq!(core::mem::size_of::<Solver<f32, 12, 3>>(), 1760);
+    assert_eq!(KNEE_SOLVER_F32_BYTES, 1760);
+    assert_eq!(core::mem::size_of::<Solver<f64, 12, 3>>(), 3424);
 }
 
 #[test]
