@@ -221,6 +221,24 @@ impl MarkerTable {
             .collect())
     }
 
+    /// The table as a trial's [`crate::trial::Markers`] (metres; a missing sample stays NaN).
+    pub fn markers(&self) -> Result<crate::trial::Markers, TrcError> {
+        Ok(crate::trial::Markers {
+            labels: self.labels.clone(),
+            rate_hz: self.rate_hz,
+            frame_count: self.n_frames(),
+            positions_m: self.positions_m()?,
+        })
+    }
+
+    /// The labels of the markers seen (finite) in at least one frame.
+    pub fn seen_labels(&self) -> Vec<String> {
+        (0..self.n_markers())
+            .filter(|&m| self.trajectory(m).any(|p| p.iter().all(|x| x.is_finite())))
+            .map(|m| self.labels[m].clone())
+            .collect()
+    }
+
     /// Checks the invariants and that every text can be written and read back unchanged.
     pub fn validate(&self) -> Result<(), TrcError> {
         let bad = |reason: String| Err(TrcError::InvalidTable(reason));

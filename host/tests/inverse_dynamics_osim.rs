@@ -46,7 +46,6 @@ use genu_host::osim::kinematics::default_pose;
 use genu_host::osim::markers::MarkerSet;
 use genu_host::osim::scale::{read_scale_setup, scale_subject};
 use genu_host::trc::{MarkerTable, read_trc};
-use genu_host::trial::Markers;
 use nalgebra::{DVector, Matrix3, Rotation3, Vector3};
 
 const CUTOFF_HZ: f64 = 6.0;
@@ -58,30 +57,16 @@ const MOMENTS: [&str; 4] = [
     "hip_rotation_r_moment",
 ];
 
-fn markers_of(table: &MarkerTable) -> Markers {
-    Markers {
-        labels: table.labels.clone(),
-        rate_hz: table.rate_hz,
-        frame_count: table.n_frames(),
-        positions_m: table.positions_m().unwrap(),
-    }
-}
-
-fn seen_labels(trial: &MarkerTable) -> Vec<String> {
-    (0..trial.n_markers())
-        .filter(|&m| trial.trajectory(m).any(|p| p.iter().all(|x| x.is_finite())))
-        .map(|m| trial.labels[m].clone())
-        .collect()
-}
-
-/// The walk's model: path (b) with markers placed on the static trial's 1–2 s.
+/// The walk's model: path (b) with markers placed on the static trial's 1–2 s, weighted by the
+/// scale set-up's marker weights (as OpenSim's MarkerPlacer).
 fn walk_model(
     model: &genu_host::osim::Model,
     markers: &MarkerSet,
+    weights: &[(String, f64)],
     static_trial: &MarkerTable,
     walk: &MarkerTable,
 ) -> Model {
-    let (matched, _) = markers.matched_to(&seen_labels(static_trial));
+    let (matched, _) = markers.matched_to(&static_trial.seen_labels());
     let reference = from_osim(model, &matched, Side::Right).unwrap();
     let frames: Vec<usize> = (0..static_trial.n_frames())
         .filter(|&f| (1.0 - 1e-9..=2.0 + 1e-9).contains(&static_trial.time_s[f]))
@@ -89,14 +74,15 @@ fn walk_model(
     let placed = place_markers(
         &reference,
         KneeModel::Spp,
-        &markers_of(static_trial),
+        weights,
+        &static_trial.markers().unwrap(),
         "subject01_static.trc",
         frames[0]..frames[frames.len() - 1] + 1,
         &|l| markers.marker(l).is_some_and(|m| m.fixed),
     )
     .unwrap();
     let mut pose = placed.reference.clone();
-    let walk_seen = seen_labels(walk);
+    let walk_seen = walk.seen_labels();
     retain_markers(&mut pose, |l| walk_seen.iter().any(|w| w == l));
     Model::from_reference(&pose, KneeModel::Spp).unwrap()
 }
@@ -144,8 +130,20 @@ fn subject01_walk1_moments_agree_with_opensim_inverse_dynamics() {
     let osim = &scaled.model;
     let body_mass_kg = setup.mass_kg;
     assert!((body_mass_kg - 72.6).abs() < 1e-9);
-    let msk = walk_model(osim, &scaled.markers, &static_trial, &walk);
-    let kin = solve_trial(&msk, &markers_of(&walk), &MkoOptions::default(), |_| {}).unwrap();
+    let msk = walk_model(
+        osim,
+        &scaled.markers,
+        &setup.marker_weights,
+        &static_trial,
+        &walk,
+    );
+    let kin = solve_trial(
+        &msk,
+        &walk.markers().unwrap(),
+        &MkoOptions::default(),
+        |_| {},
+    )
+    .unwrap();
     assert_eq!(kin.frames_solved(), walk.n_frames());
     let q: Vec<DVector<f64>> = kin.frames.iter().map(|f| f.q.clone()).collect();
     let derivatives = consistent_derivatives(

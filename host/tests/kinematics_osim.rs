@@ -34,30 +34,12 @@ use genu_host::osim::markers::{MarkerSet, read_marker_set};
 use genu_host::osim::scale::{read_scale_setup, scale_subject};
 use genu_host::pose::knee_angles_deg;
 use genu_host::trc::{MarkerTable, read_trc};
-use genu_host::trial::Markers;
 use nalgebra::{DVector, Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 fn data(files: &[&str]) -> Option<Vec<PathBuf>> {
     files
         .iter()
         .map(|f| require("kinematics_osim", f))
-        .collect()
-}
-
-fn markers_of(table: &MarkerTable) -> Markers {
-    Markers {
-        labels: table.labels.clone(),
-        rate_hz: table.rate_hz,
-        frame_count: table.n_frames(),
-        positions_m: table.positions_m().unwrap(),
-    }
-}
-
-/// The labels of the markers seen in at least one frame.
-fn seen_labels(trial: &MarkerTable) -> Vec<String> {
-    (0..trial.n_markers())
-        .filter(|&m| trial.trajectory(m).any(|p| p.iter().all(|x| x.is_finite())))
-        .map(|m| trial.labels[m].clone())
         .collect()
 }
 
@@ -68,7 +50,7 @@ fn reference(
     set: &MarkerSet,
     trial: &MarkerTable,
 ) -> ReferencePose {
-    let (matched, _left_out) = set.matched_to(&seen_labels(trial));
+    let (matched, _left_out) = set.matched_to(&trial.seen_labels());
     from_osim(model, &matched, Side::Right).unwrap()
 }
 
@@ -92,7 +74,13 @@ fn segment_rms_mm(model: &Model, kin: &Kinematics) -> Vec<(SegmentKind, f64, usi
 }
 
 fn solve(model: &Model, trial: &MarkerTable) -> Kinematics {
-    solve_trial(model, &markers_of(trial), &MkoOptions::default(), |_| {}).unwrap()
+    solve_trial(
+        model,
+        &trial.markers().unwrap(),
+        &MkoOptions::default(),
+        |_| {},
+    )
+    .unwrap()
 }
 
 #[test]
@@ -197,7 +185,7 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
         &static_reference,
         KneeModel::Spp,
         &setup.marker_weights,
-        &markers_of(&static_trial),
+        &static_trial.markers().unwrap(),
         "subject01_static.trc",
         frames[0]..frames[frames.len() - 1] + 1,
         &|l| scaled.markers.marker(l).is_some_and(|m| m.fixed),
@@ -205,7 +193,7 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
     .unwrap();
     let walk = read_trc(&paths[4]).unwrap();
     let mut pose = placed.reference.clone();
-    let walk_seen = seen_labels(&walk);
+    let walk_seen = walk.seen_labels();
     retain_markers(&mut pose, |l| walk_seen.iter().any(|w| w == l));
     let ik = genu_host::sto::read_sto(&paths[5]).unwrap();
     let axis = |joint: &str| {
