@@ -186,12 +186,18 @@ impl Model {
 /// Reads an `.osim` file.
 pub fn read(path: impl AsRef<Path>) -> Result<Model, OsimError> {
     let path = path.as_ref();
+    parse_str(&read_text(path)?, path)
+}
+
+/// The text of an OpenSim XML file; not UTF-8 is an error with its line and column.
+pub(crate) fn read_text(path: &Path) -> Result<String, OsimError> {
     let bytes = std::fs::read(path).map_err(|source| OsimError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| {
-        let before = &bytes[..e.valid_up_to()];
+    String::from_utf8(bytes).map_err(|e| {
+        let bytes = e.as_bytes();
+        let before = &bytes[..e.utf8_error().valid_up_to()];
         let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
         let column = before.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
         OsimError::Xml {
@@ -200,19 +206,23 @@ pub fn read(path: impl AsRef<Path>) -> Result<Model, OsimError> {
             column,
             message: "the file is not valid UTF-8".to_string(),
         }
-    })?;
-    parse_str(text, path)
+    })
+}
+
+/// The XML tree of `text`; a syntax error names `path`, its line and column.
+pub(crate) fn parse_xml(text: &str, path: &Path) -> Result<Element, OsimError> {
+    xml::parse(text).map_err(|e| OsimError::Xml {
+        path: path.to_path_buf(),
+        line: e.line,
+        column: e.column,
+        message: e.message,
+    })
 }
 
 /// Parses model XML held in memory; `path` names the source in errors and lookups.
 pub fn parse_str(text: &str, path: &Path) -> Result<Model, OsimError> {
     let ctx = Ctx { path };
-    let root = xml::parse(text).map_err(|e| OsimError::Xml {
-        path: path.to_path_buf(),
-        line: e.line,
-        column: e.column,
-        message: e.message,
-    })?;
+    let root = parse_xml(text, path)?;
     if root.name != "OpenSimDocument" {
         return Err(ctx.invalid(
             root.line,

@@ -35,7 +35,7 @@ use nalgebra::Vector3;
 
 use super::OsimError;
 use super::fields::Ctx;
-use super::xml::{self, Element};
+use super::xml::Element;
 use crate::msk::external::{GroundReactionError, Wrench, filtered_ground_reaction};
 use crate::sto::Table;
 use crate::trial::PlateSample;
@@ -284,22 +284,14 @@ pub fn table_rate_hz(table: &Table, table_path: &Path) -> Result<f64, ExternalLo
 /// Reads an ExternalLoads file.
 pub fn read_external_loads(path: impl AsRef<Path>) -> Result<ExternalLoads, OsimError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| OsimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = super::read_text(path)?;
     parse_external_loads(&text, path)
 }
 
 /// Parses ExternalLoads XML held in memory; `path` names the source in errors.
 pub fn parse_external_loads(text: &str, path: &Path) -> Result<ExternalLoads, OsimError> {
     let ctx = Ctx { path };
-    let root = xml::parse(text).map_err(|e| OsimError::Xml {
-        path: path.to_path_buf(),
-        line: e.line,
-        column: e.column,
-        message: e.message,
-    })?;
+    let root = super::parse_xml(text, path)?;
     let loads = if root.name == "ExternalLoads" {
         Some(&root)
     } else {

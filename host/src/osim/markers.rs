@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 
 use super::OsimError;
 use super::fields::{Ctx, last_segment};
-use super::xml::{self, Element};
+use super::xml::Element;
 
 /// One model marker.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,22 +92,14 @@ impl MarkerSet {
 /// Reads a marker set file (or a model file with a `<MarkerSet>`).
 pub fn read_marker_set(path: impl AsRef<Path>) -> Result<MarkerSet, OsimError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| OsimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = super::read_text(path)?;
     parse_marker_set(&text, path)
 }
 
 /// Parses marker set XML held in memory; `path` names the source in errors.
 pub fn parse_marker_set(text: &str, path: &Path) -> Result<MarkerSet, OsimError> {
     let ctx = Ctx { path };
-    let root = xml::parse(text).map_err(|e| OsimError::Xml {
-        path: path.to_path_buf(),
-        line: e.line,
-        column: e.column,
-        message: e.message,
-    })?;
+    let root = super::parse_xml(text, path)?;
     let set = find_set(&root).ok_or_else(|| {
         ctx.invalid(
             root.line,

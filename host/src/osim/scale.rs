@@ -37,7 +37,7 @@ use std::path::{Path, PathBuf};
 use super::fields::Ctx;
 use super::kinematics::{KinematicsError, default_pose};
 use super::markers::MarkerSet;
-use super::xml::{self, Element};
+use super::xml::Element;
 use super::{Function, Model, MotionType, OsimError};
 use crate::trc::MarkerTable;
 
@@ -182,10 +182,7 @@ impl ScaleSetup {
 /// Reads a ScaleTool setup file.
 pub fn read_scale_setup(path: impl AsRef<Path>) -> Result<ScaleSetup, OsimError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| OsimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = super::read_text(path)?;
     parse_scale_setup(&text, path)
 }
 
@@ -204,12 +201,7 @@ fn text_of(el: &Element, tag: &str) -> Option<String> {
 /// Parses a ScaleTool setup held in memory; `path` names it in errors.
 pub fn parse_scale_setup(text: &str, path: &Path) -> Result<ScaleSetup, OsimError> {
     let ctx = Ctx { path };
-    let root = xml::parse(text).map_err(|e| OsimError::Xml {
-        path: path.to_path_buf(),
-        line: e.line,
-        column: e.column,
-        message: e.message,
-    })?;
+    let root = super::parse_xml(text, path)?;
     let tool = if root.name == "ScaleTool" {
         &root
     } else {
