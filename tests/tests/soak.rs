@@ -60,9 +60,30 @@ fn drain(fw: &mut Rig, acc: &mut MessageAccumulator, out: &mut Vec<Message>) {
     }
 }
 
+/// A host's thread CPU time also carries what the kernel does in the thread's name (page faults,
+/// interrupts): a rare solve can read 2 ms where the mean is 3 µs. A real deadline miss comes
+/// from the solve itself and repeats on an identical run (the run is deterministic: same
+/// samples, same bits); a miss that does not repeat is the host's noise, reported.
 #[test]
 #[ignore = "one hour of simulated time: run by .ci/run in release"]
 fn one_hour_at_1_khz() {
+    let (misses, max_solve_ns) = soak();
+    if misses == 0 {
+        return;
+    }
+    println!(
+        "soak: {misses} solves over 1 ms of thread CPU time (max {max_solve_ns} ns); running the identical hour again"
+    );
+    let (misses, max_solve_ns) = soak();
+    assert_eq!(
+        misses, 0,
+        "solves over 1 ms of CPU time in two identical runs (max {max_solve_ns} ns)"
+    );
+}
+
+/// One soak hour: checks the counters and returns the deadline misses and the largest solve
+/// cost (ns of thread CPU time).
+fn soak() -> (u32, u32) {
     let options = DeviceOptions::simulated(RATE_HZ);
     let mut fw: Rig =
         Firmware::new(MemLink::new(), SoakClock::default(), options.loop_config).unwrap();
@@ -164,8 +185,5 @@ fn one_hour_at_1_khz() {
     );
     assert_eq!(c.ticks, SAMPLES);
     assert_eq!(stats_messages, u64::from(SAMPLES / RATE_HZ));
-    assert_eq!(
-        c.deadline_misses, 0,
-        "solves over 1 ms of CPU time (max {max_solve_ns} ns)"
-    );
+    (c.deadline_misses, max_solve_ns)
 }
