@@ -30,12 +30,16 @@ fn h_sym<T: Real, const N: usize, const M: usize>(p: &Problem<T, N, M>, i: usize
 struct Kkt {
     /// ‖Hx + f + Aᵀy + z‖∞ divided by `1 + ` the largest term magnitude.
     stationarity: f64,
-    /// Largest violation of a present side.
+    /// Largest violation of a present side, relative to `1 + |side| + ‖a‖₁‖x‖∞` (normwise: a
+    /// backward-stable solve leaves residuals of rounding relative to the solution's size, so
+    /// a far optimum, |x| ~ 1e4, is judged like a unit one; for unit-scale x this is within a
+    /// small factor of the absolute violation).
     primal: f64,
     /// Largest multiplier with the wrong sign (or for an absent side).
     dual: f64,
-    /// Largest slack of a side with a non-zero multiplier, weighted `|m| / (1 + |m|)`: the
-    /// slack itself for large multipliers, the product for small ones (scale-free).
+    /// Largest slack of a side with a non-zero multiplier, relative as `primal`, weighted
+    /// `|m| / (1 + |m|)`: the slack itself for large multipliers, the product for small ones
+    /// (scale-free).
     complementarity: f64,
 }
 
@@ -80,20 +84,32 @@ fn kkt<T: Real, const N: usize, const M: usize>(
         out.stationarity = out.stationarity.max(r.abs());
     }
     out.stationarity /= scale;
-    // (value, lower, upper, multiplier) of every constraint.
-    let bounds = (0..N).map(|i| (x[i], p.x_lower[i].to_f64(), p.x_upper[i].to_f64(), z[i]));
+    // (value, ‖a‖₁‖x‖∞, lower, upper, multiplier) of every constraint.
+    let x_inf = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let bounds = (0..N).map(|i| {
+        let (lo, hi) = (p.x_lower[i].to_f64(), p.x_upper[i].to_f64());
+        (x[i], x_inf, lo, hi, z[i])
+    });
     let rows = (0..M).map(|k| {
         let v: f64 = (0..N).map(|i| p.A[k][i].to_f64() * x[i]).sum();
-        (v, p.b_lower[k].to_f64(), p.b_upper[k].to_f64(), y[k])
+        let a_1: f64 = p.A[k].iter().map(|a| a.to_f64().abs()).sum();
+        (
+            v,
+            a_1 * x_inf,
+            p.b_lower[k].to_f64(),
+            p.b_upper[k].to_f64(),
+            y[k],
+        )
     });
-    for (v, lo, hi, m) in bounds.chain(rows) {
+    for (v, mag, lo, hi, m) in bounds.chain(rows) {
         let has_lo = lo > -unb;
         let has_hi = hi < unb;
+        let rel = |slack: f64, side: f64| slack / (1.0 + side.abs() + mag);
         if has_hi {
-            out.primal = out.primal.max(v - hi);
+            out.primal = out.primal.max(rel(v - hi, hi));
         }
         if has_lo {
-            out.primal = out.primal.max(lo - v);
+            out.primal = out.primal.max(rel(lo - v, lo));
         }
         let equality = lo.to_bits() == hi.to_bits() && hi.abs() < unb;
         if equality {
@@ -101,13 +117,15 @@ fn kkt<T: Real, const N: usize, const M: usize>(
         }
         if m > 0.0 {
             if has_hi {
-                out.complementarity = out.complementarity.max(m / (1.0 + m) * (hi - v).abs());
+                let c = m / (1.0 + m) * rel((hi - v).abs(), hi);
+                out.complementarity = out.complementarity.max(c);
             } else {
                 out.dual = out.dual.max(m);
             }
         } else if m < 0.0 {
             if has_lo {
-                out.complementarity = out.complementarity.max(-m / (1.0 - m) * (v - lo).abs());
+                let c = -m / (1.0 - m) * rel((v - lo).abs(), lo);
+                out.complementarity = out.complementarity.max(c);
             } else {
                 out.dual = out.dual.max(-m);
             }

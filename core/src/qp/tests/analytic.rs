@@ -343,3 +343,43 @@ fn objective_matches_the_quadratic_form() {
     // Lower triangle ignored: ½(2·1 + 2·0.5·1·2 + 1·4) + (1 − 2) = ½·8 − 1 = 3.
     assert!(close(p.objective(&[1.0, 2.0]), 3.0, 1e-15));
 }
+
+/// The shape of a property case that once failed CI (warm.rs, `warm_from_a_wrong_set_converges`):
+/// three variables pinned at 0 by zero-width bounds, an equality that pins a fourth, and a
+/// lower row that can only be met through a variable it nearly misses (coefficient `e`). The
+/// optimum is `x₃ = b / e ≈ 4e4`, far off the unit scale, and its side residuals are
+/// rounding relative to terms of that size.
+#[test]
+fn far_optimum_through_a_nearly_orthogonal_row() {
+    let e = 2e-5;
+    let (a1, b) = (0.19, 0.85);
+    let h = [
+        [2.0, 0.3, 0.0, 0.1, 0.0],
+        [0.3, 1.5, 0.2, 0.0, 0.0],
+        [0.0, 0.2, 1.0, 0.4, 0.1],
+        [0.1, 0.0, 0.4, 1.2, 0.0],
+        [0.0, 0.0, 0.1, 0.0, 0.9],
+    ];
+    let mut p = Problem::<f64, 5, 2>::new(h, [0.5, -1.0, 0.3, 0.2, -0.4]);
+    let n0 = (0.36f64 + 0.25 + 0.04 + 0.49).sqrt();
+    p.set_equality(0, [0.6 / n0, 0.5 / n0, -0.2 / n0, 0.0, 0.7 / n0], 0.0);
+    let n1 = (a1 * a1 + e * e + 0.98f64 * 0.98).sqrt();
+    p.set_row(1, [0.0, a1 / n1, 0.0, e / n1, -0.98 / n1], b / n1, 1e30);
+    p.set_bounds(0, 0.0, 0.0)
+        .set_bounds(1, 0.0, 0.467)
+        .set_bounds(2, 0.0, 0.0)
+        .set_bounds(3, 0.0, 1e30)
+        .set_bounds(4, 0.0, 0.0);
+    // The row meets the span of the pinned directions at a pivot ratio of about e² = 4e-10
+    // (just above pivot_tol = 1e-10), so κ ≈ 2.5e9 and one f64 solve is good to κ·ε ≈ 6e-7
+    // relative; 1e-5 leaves the solver's chained stages (oracle.rs `STAGES` = 10) and margin.
+    let x3 = b / e;
+    let cold = solver().solve(&p, None);
+    let warm = solver().solve(&p, Some(&Default::default()));
+    for s in [cold, warm] {
+        assert_eq!(s.status, Status::Solved);
+        assert!((s.x[3] - x3).abs() <= 1e-5 * x3, "x = {:?}, x3 = {x3}", s.x);
+        // Absolute residuals reach 1e-6 here (terms of 4e4); relative ones are rounding.
+        kkt(&p, &s).assert_within(1e-12, 1e-10, 1e-10, 1e-10);
+    }
+}
