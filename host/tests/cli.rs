@@ -1,26 +1,13 @@
 //! The `genu` binary as a user runs it: exit codes, the stable JSON keys, and errors that name the file.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::process::Command;
-
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
+mod common;
+use common::{fails, genu, json, ok};
 
 #[test]
 fn inspect_json_has_the_stable_keys_for_the_jw_trial() {
     let path = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
-    let out = genu()
-        .args(["inspect", "--json"])
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = json(genu().args(["inspect", "--json"]).arg(&path));
     for key in [
         "point_count",
         "point_rate_hz",
@@ -47,17 +34,7 @@ fn inspect_json_has_the_stable_keys_for_the_jw_trial() {
 #[test]
 fn inspect_implant_csv_reports_peaks_in_n_and_bw() {
     let path = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3_knee_forces.csv");
-    let out = genu()
-        .arg("inspect")
-        .arg(&path)
-        .args(["--mass-kg", "66.7"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = ok(genu().arg("inspect").arg(&path).args(["--mass-kg", "66.7"]));
     let text = String::from_utf8(out.stdout).unwrap();
     for needle in ["peak medial", "peak lateral", "peak total", " BW"] {
         assert!(text.contains(needle), "no '{needle}' in:\n{text}");
@@ -90,10 +67,5 @@ fn a_corrupt_file_fails_with_its_name_and_no_panic() {
 
 #[test]
 fn a_bad_mass_is_refused() {
-    let out = genu()
-        .args(["inspect", "x.csv", "--mass-kg=-3"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--mass-kg"));
+    assert!(fails(genu().args(["inspect", "x.csv", "--mass-kg=-3"])).contains("--mass-kg"));
 }

@@ -4,21 +4,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
-
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstdout: {}\nstderr: {}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+mod common;
+use common::{fails, genu, succeeded};
 
 struct Dm {
     femur: PathBuf,
@@ -68,7 +57,7 @@ fn contact_on_the_dm_cycle_writes_the_csv_and_the_stable_json_then_fit_and_compa
         &csv,
         &["--json", "--plot", svg.to_str().unwrap()],
     );
-    ok(&out);
+    succeeded(&out);
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for side in ["medial", "lateral"] {
@@ -124,7 +113,7 @@ fn contact_on_the_dm_cycle_writes_the_csv_and_the_stable_json_then_fit_and_compa
         .arg("--json")
         .output()
         .unwrap();
-    ok(&out);
+    succeeded(&out);
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["frames"], 101);
     for site in [
@@ -155,7 +144,7 @@ fn contact_on_the_dm_cycle_writes_the_csv_and_the_stable_json_then_fit_and_compa
         .arg(&table)
         .output()
         .unwrap();
-    ok(&out);
+    succeeded(&out);
     let rows = std::fs::read_to_string(&table).unwrap();
     assert_eq!(rows.lines().count(), 102);
     for line in rows.lines().skip(1) {
@@ -227,13 +216,14 @@ fn unreadable_inputs_are_errors_naming_the_file() {
 
     let not_csv = dir.path().join("x.csv");
     std::fs::write(&not_csv, "a,b\n1,2\n").unwrap();
-    let out = genu()
-        .arg("fit")
-        .arg(&not_csv)
-        .arg("--out")
-        .arg(dir.path().join("t.toml"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("x.csv"));
+    assert!(
+        fails(
+            genu()
+                .arg("fit")
+                .arg(&not_csv)
+                .arg("--out")
+                .arg(dir.path().join("t.toml"))
+        )
+        .contains("x.csv")
+    );
 }

@@ -4,33 +4,24 @@
 //! fixture `fixtures/jw-og3-stream.csv` row for row (same pipeline, same bits); a file that is
 //! not a C3D is a clear error.
 
-use std::process::Command;
-
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
+mod common;
+use common::{fails, genu, json};
 
 #[test]
 fn jw_og3_forces_outputs_and_stream() {
     let c3d = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
     let dir = tempfile::tempdir().unwrap();
     let stream = dir.path().join("s.csv");
-    let out = genu()
-        .arg("forces")
-        .arg(&c3d)
-        .arg("--stream")
-        .arg(&stream)
-        .arg("--json")
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let json = json(
+        genu()
+            .arg("forces")
+            .arg(&c3d)
+            .arg("--stream")
+            .arg(&stream)
+            .arg("--json")
+            .arg("--out")
+            .arg(dir.path()),
     );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["stance_plate"], 2);
     assert_eq!(json["frames"], 291);
     let csv = std::fs::read_to_string(dir.path().join("jw_ngait_og3_knee_loads.csv")).unwrap();
@@ -85,14 +76,6 @@ fn not_a_c3d_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.c3d");
     std::fs::write(&bad, b"not a c3d file").unwrap();
-    let out = genu()
-        .arg("forces")
-        .arg(&bad)
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(genu().arg("forces").arg(&bad).arg("--out").arg(dir.path()));
     assert!(err.contains("bad.c3d"), "{err}");
 }

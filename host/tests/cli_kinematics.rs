@@ -2,33 +2,24 @@
 //! `genu kinematics`: the exact CSV header and JSON keys of issue 4 on JW og3 (skipped without
 //! the data), and a clear error for a file that is not a C3D.
 
-use std::process::Command;
-
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
+mod common;
+use common::{fails, genu, json};
 
 #[test]
 fn jw_og3_outputs_have_the_issue_names() {
     let c3d = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
     let csv = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3_knee_forces.csv");
     let dir = tempfile::tempdir().unwrap();
-    let out = genu()
-        .arg("kinematics")
-        .arg(&c3d)
-        .arg("--implant-forces")
-        .arg(&csv)
-        .arg("--json")
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let json = json(
+        genu()
+            .arg("kinematics")
+            .arg(&c3d)
+            .arg("--implant-forces")
+            .arg(&csv)
+            .arg("--json")
+            .arg("--out")
+            .arg(dir.path()),
     );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let mut keys: Vec<&str> = json
         .as_object()
         .unwrap()
@@ -78,15 +69,13 @@ fn a_file_that_is_not_a_c3d_is_an_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.c3d");
     std::fs::write(&bad, b"not a c3d file").unwrap();
-    let out = genu()
-        .arg("kinematics")
-        .arg(&bad)
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(
+        genu()
+            .arg("kinematics")
+            .arg(&bad)
+            .arg("--out")
+            .arg(dir.path()),
+    );
     assert!(err.contains("bad.c3d"), "{err}");
     let out = genu()
         .arg("kinematics")

@@ -3,28 +3,15 @@
 //! per knee model with the keys, the model differences, plots and tables; a given trial
 //! without `--implant-forces` is a clear error.
 
-use std::process::Command;
-
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
+mod common;
+use common::{genu, json};
 
 #[test]
 fn jw_og3_validate_json_plots_and_tables() {
     let _ = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
     let _ = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3_knee_forces.csv");
     let dir = tempfile::tempdir().unwrap();
-    let out = genu()
-        .args(["validate", "--json", "--out"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = json(genu().args(["validate", "--json", "--out"]).arg(dir.path()));
     for model in ["lcp", "spp"] {
         let m = &json[model];
         for c in ["medial", "lateral", "total"] {

@@ -1,0 +1,44 @@
+//! What the CLI tests share: the `genu` binary as a user runs it, and runs that must succeed
+//! (their stderr shown if not) or fail cleanly.
+// Each test crate uses its own subset.
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Command, Output};
+
+/// The `genu` binary of this build.
+pub fn genu() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_genu"))
+}
+
+/// Runs `cmd`, which must succeed; its output.
+pub fn ok(cmd: &mut Command) -> Output {
+    let out = cmd.output().expect("genu runs");
+    succeeded(&out);
+    out
+}
+
+/// Asserts that a run succeeded, showing its exit code, stdout and stderr if not.
+pub fn succeeded(out: &Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Runs `cmd`, which must succeed, and parses its stdout as JSON.
+pub fn json(cmd: &mut Command) -> serde_json::Value {
+    let out = ok(cmd);
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
+
+/// Runs `cmd`, which must fail with an error, not a panic; its stderr.
+pub fn fails(cmd: &mut Command) -> String {
+    let out = cmd.output().expect("genu runs");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{cmd:?} succeeded; stderr: {err}");
+    assert!(!err.contains("panicked"), "{cmd:?} panicked: {err}");
+    err
+}
