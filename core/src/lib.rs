@@ -20,7 +20,8 @@
 //!
 //! # Conventions
 //! - SI units, with the unit in every name (`flexion_rad`, `force_n`, `cop_m`).
-//! - Maths through `libm` so that host runs reproduce the device's numerics.
+//! - Maths through `libm` so that host runs reproduce the device's numerics (f32 square roots
+//!   through [`qp::sqrtf`]: the FPU's, on hard-float Arm, with the same correctly rounded bits).
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![deny(unsafe_code)]
 

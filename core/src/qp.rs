@@ -19,9 +19,14 @@
 //!    `U_c` = row i of R⁻¹, so bounds cost no storage (module `ldp`). A diagonal H (the
 //!    reduced knee model's) skips the factorisation: R⁻¹ = diag(1/√h_ii), the same values the
 //!    general path computes (on the og3 stream under QEMU it cut the mean step from ≈ 26 200 to
-//!    ≈ 17 200 Cortex-M4 instructions).
+//!    ≈ 17 200 Cortex-M4 instructions). Square roots are the FPU's on hard-float Arm
+//!    ([`sqrtf`]).
 //! 2. **Start**: the working set W holds every equality, plus the given warm set; all
-//!    multipliers start at zero, which is dual feasible.
+//!    multipliers start at zero, which is dual feasible. With a diagonal H the warm bounds go
+//!    into the factor first: distinct bounds are orthogonal in the transformed space, so their
+//!    block of the LDLᵀ factor is diagonal (no solve), and only the rows are factorised
+//!    against them (a dependent equality then sends the solve to its cold attempt). On the
+//!    og3 stream under QEMU this cut the mean step from ≈ 16 200 to ≈ 13 800 instructions.
 //! 3. **Iterate** on the dual, `min ½ yᵀ G y + dᵀ y` over W with `G = U_W U_Wᵀ`:
 //!    - solve `G_WW y* = −d_W` with the LDLᵀ factor of `G_WW`;
 //!    - if some inequality multiplier of `y*` has the wrong sign, step from y towards y* until
@@ -75,7 +80,7 @@ mod solver;
 mod status;
 
 pub use problem::{ActiveSet, Problem, Side};
-pub use real::Real;
+pub use real::{Real, sqrtf};
 pub use settings::{Settings, SettingsError};
 pub use solver::Solver;
 pub use status::{Solution, Start, Status};

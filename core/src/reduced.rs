@@ -206,7 +206,7 @@ fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 }
 
 fn norm(v: [f32; 3]) -> f32 {
-    libm::sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    crate::qp::sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 }
 
 #[allow(clippy::cast_possible_truncation)] // K ≤ 255 is asserted where groups are indexed
@@ -282,7 +282,7 @@ impl<const K: usize> ReducedModel<K> {
             if let Some(slot) = row.get_mut(K + 1) {
                 *slot = lat;
             }
-            let len = libm::sqrtf(row.iter().map(|v| v * v).sum());
+            let len = crate::qp::sqrtf(row.iter().map(|v| v * v).sum());
             if !(len.is_finite() && b.is_finite()) {
                 return Err(ModelError::DegenerateRow);
             }

@@ -87,7 +87,7 @@ impl Cubic {
             return [None, None];
         }
         // The cancellation-free form of the quadratic formula.
-        let q = -0.5 * (b + libm::copysignf(libm::sqrtf(discriminant), b));
+        let q = -0.5 * (b + libm::copysignf(crate::qp::sqrtf(discriminant), b));
         if q == 0.0 {
             // b = 0 and c = 0: a double root at 0.
             return [Some(0.0), None];

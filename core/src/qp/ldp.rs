@@ -127,8 +127,13 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
     /// of `1/√h_jj`, about 4N + M·N operations instead of N³/3. Every entry the general path
     /// would compute as a sum is the same single product here (the other terms are exact
     /// zeros), so both paths give the same values, up to the sign of zero entries.
+    ///
+    /// Only the diagonal of `Rinv` is written and read in this mode (every span of [`row`]
+    /// and [`primal`] is the diagonal entry), so the rest is not cleared.
+    ///
+    /// [`row`]: Self::row
+    /// [`primal`]: Self::primal
     fn setup_diagonal(&mut self, p: &Problem<T, N, M>) -> Result<(), Status> {
-        self.Rinv = [[T::ZERO; N]; N];
         for j in 0..N {
             let h = p.H[j][j];
             // Only the sign test: `pivot_tol · h < h` for any pivot_tol < 1.
@@ -151,10 +156,15 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
 
     fn check_finite(&self) -> Result<(), Status> {
         let finite = |s: &[T]| s.iter().all(|v| v.is_finite());
-        if self.Rinv.iter().all(|r| finite(r))
-            && self.U.iter().all(|r| finite(r))
-            && finite(&self.x0)
-            && finite(&self.Ax0)
+        let rinv_finite = if self.diagonal {
+            self.Rinv
+                .iter()
+                .enumerate()
+                .all(|(i, r)| r.get(i).is_some_and(|v| v.is_finite()))
+        } else {
+            self.Rinv.iter().all(|r| finite(r))
+        };
+        if rinv_finite && self.U.iter().all(|r| finite(r)) && finite(&self.x0) && finite(&self.Ax0)
         {
             Ok(())
         } else {
@@ -205,6 +215,25 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
             *xi += dot_span(row, u, i, end);
         }
         x
+    }
+
+    /// Whether H, hence R⁻¹, is diagonal: then distinct bounds are orthogonal in the
+    /// transformed space and bound i's squared norm is `R⁻¹_ii²` ([`bound_norm2`](Self::bound_norm2)).
+    pub(crate) fn is_diagonal(&self) -> bool {
+        self.diagonal
+    }
+
+    /// `‖U_c‖²` of the bound on `x_i` when R⁻¹ is diagonal: `R⁻¹_ii²`, the value [`gram`](Self::gram)
+    /// computes (a one-term span).
+    pub(crate) fn bound_norm2(&self, i: u16) -> T {
+        let i = usize::from(i);
+        let v = self
+            .Rinv
+            .get(i)
+            .and_then(|r| r.get(i))
+            .copied()
+            .unwrap_or(T::ZERO);
+        v * v
     }
 
     /// `a·x0` of constraint `c` (the offset of its transformed right-hand side).

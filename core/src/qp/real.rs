@@ -1,8 +1,10 @@
 //! The scalar the solver runs on: `f32` on the device, `f64` for host comparisons.
 //!
 //! A small trait of our own instead of `num-traits` or `std`: the solver needs only field arithmetic,
-//! `sqrt`, `abs`, a finiteness test and a few constants. `sqrt` and `abs` go through `libm`, so the
-//! host and the device compute the same bits (both are correctly rounded).
+//! `sqrt`, `abs`, a finiteness test and a few constants. `sqrt` and `abs` are correctly rounded
+//! (IEEE 754), so the host and the device compute the same bits: `libm` on the host, and for f32
+//! on a hard-float Arm target ([`sqrtf`]) the FPU's `vsqrt.f32`, since `libm::sqrtf` is a software
+//! loop there (≈ 10× the instructions of the hardware square root on the Cortex-M4F).
 
 use core::fmt::{Debug, Display};
 use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -63,7 +65,7 @@ impl Real for f32 {
     const DEFAULT_PIVOT_TOL: Self = 1e-5;
 
     fn sqrt(self) -> Self {
-        libm::sqrtf(self)
+        sqrtf(self)
     }
     fn abs(self) -> Self {
         libm::fabsf(self)
@@ -77,6 +79,38 @@ impl Real for f32 {
     #[allow(clippy::cast_possible_truncation)]
     fn from_f64(value: f64) -> Self {
         value as f32
+    }
+}
+
+/// Correctly rounded f32 square root: `vsqrt.f32` on hard-float Arm (every `eabihf` Arm target
+/// has a VFP unit: Cortex-M4F/M7/M33 `thumbv7em`/`thumbv8m` and A-profile `armv7`), `libm`
+/// elsewhere. Both round correctly, so both give the same bits.
+#[inline]
+#[allow(unsafe_code)] // one FPU instruction; the crate's only unsafe block
+pub fn sqrtf(x: f32) -> f32 {
+    #[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+    {
+        let root: u32;
+        // The value goes through a core register and a clobbered s15: stable Rust does not
+        // enable the `sreg` operand class for this target (its FPU is an LLVM-only feature).
+        // SAFETY: FPU register moves and `vsqrt.f32` only; s15 is declared clobbered; no
+        // memory, stack or flags.
+        unsafe {
+            core::arch::asm!(
+                "vmov s15, {x}",
+                "vsqrt.f32 s15, s15",
+                "vmov {root}, s15",
+                x = in(reg) x.to_bits(),
+                root = lateout(reg) root,
+                out("s15") _,
+                options(pure, nomem, nostack, preserves_flags)
+            );
+        }
+        f32::from_bits(root)
+    }
+    #[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
+    {
+        libm::sqrtf(x)
     }
 }
 

@@ -175,17 +175,35 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
         self.ldl.clear();
         self.sides = ActiveSet::default();
         self.x = self.ldp.x0;
-        if let Err(status) = self.add_equalities(p) {
-            return (Halt::Done(status), 0);
+        // With a diagonal H distinct bounds are orthogonal in the transformed space, so warm
+        // bounds put first form a diagonal block of the factor (row l = 0, pivot ‖U_c‖², what
+        // `push_independent` would compute) and cost no solve; the equalities and warm rows
+        // follow. The reduced knee model's warm start is then a factorisation of the 3 rows
+        // against the fixed variables, not of the whole working set.
+        let bounds_first = warm.filter(|_| self.ldp.is_diagonal());
+        if let Some(set) = bounds_first {
+            for (i, &side) in set.bounds.iter().enumerate() {
+                let c = bound(i);
+                let (lo, hi) = sides_of(p, c);
+                if !self.wanted(p, c, side) || is_equality(lo, hi) {
+                    continue;
+                }
+                let Cref::Bound(ix) = c else { continue };
+                let d = self.ldp.bound_norm2(ix);
+                if !self.push_factored(Entry { c, side }, &[T::ZERO; N], d, d, T::ZERO) {
+                    return (Halt::WarmSetSingular, 0);
+                }
+            }
+        }
+        if let Err(halt) = self.add_equalities(p, bounds_first.is_some()) {
+            return (halt, 0);
         }
         if let Some(set) = warm {
+            let skip_bounds = if bounds_first.is_some() { N } else { 0 };
             let bounds = set.bounds.iter().enumerate().map(|(i, &s)| (bound(i), s));
             let rows = set.rows.iter().enumerate().map(|(i, &s)| (row(i), s));
-            for (c, side) in bounds.chain(rows) {
-                let wanted = matches!(side, Side::Lower | Side::Upper)
-                    && has_side(p, c, side)
-                    && self.side_of(c) == Side::Inactive;
-                if wanted && !self.push_independent(Entry { c, side }) {
+            for (c, side) in bounds.skip(skip_bounds).chain(rows) {
+                if self.wanted(p, c, side) && !self.push_independent(Entry { c, side }) {
                     return (Halt::WarmSetSingular, 0);
                 }
             }
@@ -239,9 +257,18 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
         }
     }
 
+    /// Whether a warm-set entry `side` of `c` goes into the working set: a held side that the
+    /// problem has, of a constraint not already in it.
+    fn wanted(&self, p: &Problem<T, N, M>, c: Cref, side: Side) -> bool {
+        matches!(side, Side::Lower | Side::Upper)
+            && has_side(p, c, side)
+            && self.side_of(c) == Side::Inactive
+    }
+
     /// Puts every equality into the factor; a dependent one is kept out if consistent
-    /// (redundant, multiplier 0) and makes the problem infeasible otherwise.
-    fn add_equalities(&mut self, p: &Problem<T, N, M>) -> Result<(), Status> {
+    /// (redundant, multiplier 0) and makes the problem infeasible otherwise. After warm bounds
+    /// (`after_warm`) a dependent equality only says the warm set is wrong: `WarmSetSingular`.
+    fn add_equalities(&mut self, p: &Problem<T, N, M>, after_warm: bool) -> Result<(), Halt> {
         let bounds = (0..N).map(bound);
         let rows = (0..M).map(row);
         for c in bounds.chain(rows) {
@@ -254,6 +281,9 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
                 side: Side::Fixed,
             };
             if !self.push_independent(entry) {
+                if after_warm {
+                    return Err(Halt::WarmSetSingular);
+                }
                 // Equalities so far span this row: on their affine set its value is fixed.
                 self.solve_restricted_dual(p);
                 let mut u = [T::ZERO; N];
@@ -264,7 +294,7 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
                 let residual = value(p, c, &x) - hi;
                 #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as inconsistent
                 if !(residual.abs() <= self.settings.primal_tol) {
-                    return Err(Status::Infeasible);
+                    return Err(Halt::Done(Status::Infeasible));
                 }
                 self.set_side(c, Side::Fixed);
             }
