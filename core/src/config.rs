@@ -2,7 +2,7 @@
 //! one versioned, CRC-protected record that the host writes and the device validates before use.
 //!
 //! # Layout
-//! [`DeviceConfig::<K>::ENCODED_LEN`](DeviceConfig::ENCODED_LEN) = `259 + 100 K` bytes (1259 for
+//! [`DeviceConfig::<K>::ENCODED_LEN`](DeviceConfig::ENCODED_LEN) = `263 + 140 K` bytes (1663 for
 //! the default 10 groups), little-endian, `f32` as IEEE-754 bits:
 //!
 //! | offset | size | content |
@@ -12,12 +12,15 @@
 //! | 6 | 2 | group count K `u16` |
 //! | 8 | 2 | `config_version` `u16` (the value reported in `Message::Version`) |
 //! | 10 | 201 | trajectory record ([`crate::contact`]'s byte encoding, its own version byte first) |
-//! | 211 | 4 + 4 | model: `body_weight_n`, `contact_weight` |
-//! | 219 | 100 K | per group: `f_max_n`, direction x `c0..c3`, y, z, tibial point x `c0..c3`, y, z (25 `f32`) |
-//! | 219 + 100 K | 28 | limits: `flexion_min_rad`, `flexion_max_rad`, `force_max_n`, `moment_max_nm`, `jump_flexion_rad`, `jump_force_n`, `jump_moment_nm` (`f32`) |
-//! | 247 + 100 K | 2 + 2 | `max_iterations`, `warm_max_iterations` (`u16`) |
-//! | 251 + 100 K | 4 | `staleness_us` (`u32`) |
-//! | 255 + 100 K | 4 | CRC-32 ([`crate::wire::CRC`], CRC-32/ISO-HDLC) of bytes `0 .. 255 + 100 K` |
+//! | 211 | 4 + 4 + 4 | model: `body_weight_n`, `contact_weight`, `activation_max` |
+//! | 223 | 140 K | per group: `f_max_n`, direction x `c0..c3`, y, z, tibial point x `c0..c3`, y, z, prior `c0..c9` (35 `f32`) |
+//! | 223 + 140 K | 28 | limits: `flexion_min_rad`, `flexion_max_rad`, `force_max_n`, `moment_max_nm`, `jump_flexion_rad`, `jump_force_n`, `jump_moment_nm` (`f32`) |
+//! | 251 + 140 K | 2 + 2 | `max_iterations`, `warm_max_iterations` (`u16`) |
+//! | 255 + 140 K | 4 | `staleness_us` (`u32`) |
+//! | 259 + 140 K | 4 | CRC-32 ([`crate::wire::CRC`], CRC-32/ISO-HDLC) of bytes `0 .. 259 + 140 K` |
+//!
+//! Version 2 added `activation_max` and the group-force prior ([`crate::reduced`]'s objective);
+//! a version-2 record with a zero prior and `activation_max = 1` is the version-1 model.
 //!
 //! # Decoding
 //! [`DeviceConfig::from_bytes`] checks, in order and each with its own [`ConfigError`]: the
@@ -29,26 +32,26 @@ use core::fmt;
 
 use crate::contact::{self, BytesError, ContactError, Cubic, PointPath, Trajectory};
 use crate::qp::Settings;
-use crate::reduced::{ModelError, MuscleGroup, ReducedModel};
+use crate::reduced::{ModelError, MuscleGroup, PRIOR_TERMS, ReducedModel};
 use crate::wire::CRC;
 
 /// Version of the layout above, written by [`DeviceConfig::to_bytes`] and the only one
 /// [`DeviceConfig::from_bytes`] reads.
-pub const CONFIG_FORMAT_VERSION: u16 = 1;
+pub const CONFIG_FORMAT_VERSION: u16 = 2;
 
 /// The first four bytes of every configuration.
 pub const MAGIC: [u8; 4] = *b"GENU";
 
 /// Bytes before the trajectory record.
 const HEADER_LEN: usize = 10;
-/// Bytes of one group (25 `f32`).
-const GROUP_LEN: usize = 100;
+/// Bytes of one group (25 + [`PRIOR_TERMS`] `f32`).
+const GROUP_LEN: usize = 4 * (25 + PRIOR_TERMS);
 /// Bytes of the limits.
 const LIMITS_LEN: usize = 7 * 4 + 2 * 2 + 4;
 
 /// Encoded length of a configuration with `groups` muscle groups.
 pub const fn encoded_len(groups: usize) -> usize {
-    HEADER_LEN + contact::ENCODED_LEN + 8 + GROUP_LEN * groups + LIMITS_LEN + 4
+    HEADER_LEN + contact::ENCODED_LEN + 12 + GROUP_LEN * groups + LIMITS_LEN + 4
 }
 
 /// Per-sample validation limits and solver caps of the estimator.
@@ -349,7 +352,7 @@ const fn group_count<const K: usize>() -> u16 {
 }
 
 impl<const K: usize> DeviceConfig<K> {
-    /// Bytes of the encoded configuration (`259 + 100 K`).
+    /// Bytes of the encoded configuration (`263 + 140 K`).
     pub const ENCODED_LEN: usize = {
         assert!(K >= 1 && K <= 64, "1 to 64 muscle groups");
         encoded_len(K)
@@ -389,10 +392,14 @@ impl<const K: usize> DeviceConfig<K> {
         w.bytes(&record);
         w.f32(self.model.body_weight_n);
         w.f32(self.model.contact_weight);
+        w.f32(self.model.activation_max);
         for g in &self.model.groups {
             w.f32(g.f_max_n);
             w.path(&g.direction);
             w.path(&g.tibial_point_m);
+            for c in g.prior_n {
+                w.f32(c);
+            }
         }
         let l = &self.limits;
         for v in [
@@ -465,11 +472,15 @@ impl<const K: usize> DeviceConfig<K> {
         r.pos = HEADER_LEN + contact::ENCODED_LEN;
         let body_weight_n = r.f32();
         let contact_weight = r.f32();
+        let activation_max = r.f32();
         let mut groups = [MuscleGroup::default(); K];
         for g in &mut groups {
             g.f_max_n = r.f32();
             g.direction = r.path();
             g.tibial_point_m = r.path();
+            for c in &mut g.prior_n {
+                *c = r.f32();
+            }
         }
         let mut float = || r.f32();
         let (flexion_min_rad, flexion_max_rad, force_max_n, moment_max_nm) =
@@ -494,6 +505,7 @@ impl<const K: usize> DeviceConfig<K> {
                 groups,
                 body_weight_n,
                 contact_weight,
+                activation_max,
             },
             limits,
         };

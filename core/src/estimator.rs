@@ -32,7 +32,7 @@
 //!   (`host/examples/estimator_steps.rs`), of which ≈ 17 000 in the solver.
 //!
 //! # Size
-//! `size_of::<DefaultEstimator>()` = **3108 bytes** on every target (checked at compile time
+//! `size_of::<DefaultEstimator>()` = **3512 bytes** on every target (checked at compile time
 //! by [`DEFAULT_ESTIMATOR_BYTES`]); 1760 of them are the solver's workspace
 //! ([`crate::qp::KNEE_SOLVER_F32_BYTES`]). A step also puts the QP (≈ 0.8 kB) and the solver's
 //! setup scratch (≈ N² floats) on the stack.
@@ -173,7 +173,7 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
     }
 
     /// Builds the estimator for `config` in `slot`, or reconfigures the one already there, in
-    /// place: on a device with 16 KiB of RAM a second 3 kB estimator (a temporary moved into
+    /// place: on a device with 16 KiB of RAM a second 3.5 kB estimator (a temporary moved into
     /// place) does not fit beside the first. The configuration is validated first; if it is
     /// rejected `slot` is left exactly as it was (the old configuration stays active). Either
     /// way the result starts like [`new`](Self::new) (cold, no last good estimate).
@@ -359,7 +359,7 @@ impl DefaultEstimator {
 pub const DEFAULT_ESTIMATOR_BYTES: usize = core::mem::size_of::<DefaultEstimator>();
 
 const _: () = assert!(
-    DEFAULT_ESTIMATOR_BYTES == 3108,
+    DEFAULT_ESTIMATOR_BYTES == 3512,
     "DefaultEstimator changed size: update the docs"
 );
 

@@ -31,21 +31,48 @@
 //!
 //! # Objective
 //! ```text
-//! minimise ½ Σ (f_j / f_max,j)² + ½ w ((N_m / W)² + (N_l / W)²)
+//! minimise ½ Σ ((f_j − f̂_j) / f_max,j)² + ½ w ((N_m / W)² + (N_l / W)²)
 //! ```
 //! with `W` the body weight and `w` = [`DEFAULT_CONTACT_WEIGHT`] = 1e-3 unless configured: the
 //! contact-force weight of the real-time QP study in the project's notes (realtime-qp.md §3.1,
 //! `Σ a_i² + 1e-3 (c_M² + c_L²)` in body weights). It only makes the problem strictly convex:
 //! with three equalities and two contact unknowns the contacts are nearly determined by the
-//! muscles, and the stress term ½Σ(f/f_max)² (Crowninshield & Brand 1981 with power 2, as
-//! OpenSim's static optimisation) picks the muscles.
+//! muscles, and the stress term picks the muscles.
+//!
+//! `f̂_j` is the **group-force prior**: with it zero (no prior) the stress term is
+//! ½Σ(f/f_max)² (Crowninshield & Brand 1981 with power 2, as OpenSim's static optimisation).
+//! With a prior the QP picks the group forces closest to `f̂` that balance the knee.
+//!
+//! ## The group-force prior
+//! ```text
+//! f̂_j = clamp(c_j · φ, 0, a_max f_max,j),   φ = [1, θ, θ², θ³, F/W, M/W]   (PRIOR_TERMS = 10)
+//! ```
+//! (`F/W` the sample's three force components in body weights, `M/W` its three moments in
+//! BW·m, tibia frame; [`prior_features`]; `θ` the clamped flexion the model is evaluated at).
+//! Why: in the full model the biarticular groups (TFL/ITB above all, also the hamstrings,
+//! rectus femoris and gastrocnemii) carry force that the hip or the ankle needs, e.g. the hip
+//! abduction moment drives TFL, which loads the lateral compartment. A knee-only objective cannot
+//! see that demand. Quasi-statically the hip and ankle loads are the knee load transported
+//! along the thigh or the foot (`M_hip ≈ M_knee + r × F`, `r` a function of flexion), so a
+//! linear map of (load, flexion) carries that demand; the QP still enforces the knee
+//! equilibrium exactly, and the bounds. The host fits `c_j` by least squares to the **full
+//! model's** group forces (`genu reduce`; never to measured forces). The clamp keeps a prior
+//! extrapolated beyond its fitted inputs within the group's bounds.
+//!
+//! The upper bound of each group is `a_max f_max,j` ([`ReducedModel::activation_max`]): 1 is
+//! the classic `f ≤ f_max`; a model fitted to a static optimisation without upper bounds (the
+//! full model's default) needs more, or it cannot carry the force the full model gives a group
+//! beyond its `f_max` (TFL on JW og3: up to 2.8 `f_max`). **A model with every prior
+//! coefficient zero and `a_max = 1` is exactly the objective and bounds of format version 1.**
 //!
 //! # The QP
 //! Variables are scaled to O(1), as the solver's absolute tolerances assume: activations
 //! `a_j = f_j / f_max,j ∈ [0, 1]` first, then `n_m = N_m / W`, `n_l = N_l / W ≥ 0` (no upper
 //! bound). Dividing each equation by `W` and then by the norm of its row gives three unit-norm
 //! rows. So [`ReducedModel::problem`] builds a [`Problem<f32, N, 3>`](Problem) with
-//! `N = K + 2`, `H = diag(1, …, 1, w, w)`, `f = 0`; the f64 twin for host comparisons is
+//! `N = K + 2`, `H = diag(1, …, 1, w, w)`, `f = (−f̂_1/f_max,1, …, −f̂_K/f_max,K, 0, 0)` (the
+//! expansion of the prior's square, its constant dropped) and `0 ≤ a_j ≤ a_max`; with no prior
+//! `f = 0`. The f64 twin for host comparisons is
 //! `Problem::cast`. (`N` is a second const parameter because stable Rust cannot write `K + 2`
 //! in a generic type; a compile-time assertion ties them.)
 //!
@@ -86,6 +113,16 @@ pub const BODY_WEIGHT_RANGE_N: (f32, f32) = (100.0, 5000.0);
 /// Largest accepted group strength, 20 kN (gait2392's vasti pool 4.5 kN).
 pub const F_MAX_LIMIT_N: f32 = 20_000.0;
 
+/// Number of terms of a group's force prior (the features of [`prior_features`]).
+pub const PRIOR_TERMS: usize = 10;
+
+/// Largest accepted `|c|` of a prior coefficient (N per feature unit): beyond it a fit is
+/// broken (gait2392 groups pool at most 4.5 kN, features are O(1)).
+pub const PRIOR_COEFFICIENT_LIMIT_N: f32 = 1e6;
+
+/// Accepted range of [`ReducedModel::activation_max`].
+pub const ACTIVATION_MAX_RANGE: (f32, f32) = (1.0, 100.0);
+
 /// Flexion samples (evenly spaced over the range, ends included) at which direction lengths and
 /// the contact spacing are checked.
 const CHECK_POINTS: usize = 33;
@@ -111,6 +148,9 @@ pub struct MuscleGroup {
     pub direction: PointPath,
     /// Point of the tibia where the group acts (m, cubics of flexion), tibia frame.
     pub tibial_point_m: PointPath,
+    /// Coefficients of the group-force prior (N per unit of each [`prior_features`] term);
+    /// all zero: no prior (module docs).
+    pub prior_n: [f32; PRIOR_TERMS],
 }
 
 /// The reduced knee model: K muscle groups, the subject's body weight, the contact weight.
@@ -122,6 +162,19 @@ pub struct ReducedModel<const K: usize> {
     pub body_weight_n: f32,
     /// Weight `w` of the contact forces in the objective (dimensionless, body weights).
     pub contact_weight: f32,
+    /// Upper bound of every group's activation `f_j / f_max,j` (1: `f ≤ f_max`; module docs).
+    pub activation_max: f32,
+}
+
+/// The prior's features of a sample at the (clamped) flexion `theta_rad`:
+/// `[1, θ, θ², θ³, F_x/W, F_y/W, F_z/W, M_x/W, M_y/W, M_z/W]` (rad, BW, BW·m). The host fits
+/// with the same function, so device and fit see the same numbers.
+pub fn prior_features(theta_rad: f32, sample: &Sample, body_weight_n: f32) -> [f32; PRIOR_TERMS] {
+    let inv_w = 1.0 / body_weight_n;
+    let t = theta_rad;
+    let [fx, fy, fz] = sample.force_n.map(|v| v * inv_w);
+    let [mx, my, mz] = sample.moment_nm.map(|v| v * inv_w);
+    [1.0, t, t * t, t * t * t, fx, fy, fz, mx, my, mz]
 }
 
 /// Why a reduced model was rejected or could not be evaluated.
@@ -135,6 +188,14 @@ pub enum ModelError {
     BodyWeight,
     /// Contact weight NaN or outside `1e-6..=1`.
     ContactWeight,
+    /// Activation bound NaN or outside [`ACTIVATION_MAX_RANGE`].
+    ActivationMax,
+    /// A prior coefficient of a group is NaN, infinite or beyond
+    /// ±[`PRIOR_COEFFICIENT_LIMIT_N`].
+    Prior {
+        /// Group index.
+        group: u8,
+    },
     /// A group's `f_max_n` is not in `(0, F_MAX_LIMIT_N]`.
     Strength {
         /// Group index.
@@ -170,6 +231,11 @@ impl fmt::Display for ModelError {
             Self::WrongSize => f.write_str("reduced model: QP size is not K + 2"),
             Self::BodyWeight => f.write_str("reduced model: body weight outside 100–5000 N"),
             Self::ContactWeight => f.write_str("reduced model: contact weight outside 1e-6..1"),
+            Self::ActivationMax => f.write_str("reduced model: activation bound outside 1..100"),
+            Self::Prior { group } => write!(
+                f,
+                "reduced model: group {group} has a prior coefficient that is NaN, infinite or beyond ±1e6 N"
+            ),
             Self::Strength { group } => {
                 write!(f, "reduced model: group {group} f_max outside (0, 20 kN]")
             }
@@ -237,6 +303,12 @@ impl<const K: usize> ReducedModel<K> {
         }
         let theta = contact.flexion_rad;
         let inv_w = 1.0 / self.body_weight_n;
+        let features = prior_features(theta, sample, self.body_weight_n);
+        let mut f = [0.0f32; N];
+        for (slot, group) in f.iter_mut().zip(&self.groups) {
+            // `0 − a`, not `−a`: no prior gives +0, bit for bit the format-1 problem.
+            *slot = 0.0 - self.prior_activation(group, &features);
+        }
         let mut A = [[0.0f32; N]; ROWS];
         for (j, group) in self.groups.iter().enumerate() {
             let d_raw = group.direction.sample(theta).position_m;
@@ -272,7 +344,7 @@ impl<const K: usize> ReducedModel<K> {
                 *h = if i < K { 1.0 } else { self.contact_weight };
             }
         }
-        let mut p = Problem::new(H, [0.0; N]);
+        let mut p = Problem::new(H, f);
         for (i, ((mut row, [med, lat]), b)) in
             A.into_iter().zip(contact_columns).zip(b_raw).enumerate()
         {
@@ -293,10 +365,24 @@ impl<const K: usize> ReducedModel<K> {
             p.set_equality(i, scaled, b * s);
         }
         for j in 0..N {
-            let upper = if j < K { 1.0 } else { f32::UNBOUNDED };
+            let upper = if j < K {
+                self.activation_max
+            } else {
+                f32::UNBOUNDED
+            };
             p.set_bounds(j, 0.0, upper);
         }
         Ok(p)
+    }
+
+    /// The prior activation `f̂_j / f_max,j` of `group` for `features` ([`prior_features`]),
+    /// clamped to `[0, activation_max]` (module docs). Zero coefficients give exactly 0; NaN
+    /// features (never reached: the estimator rejects non-finite samples) give 0.
+    pub fn prior_activation(&self, group: &MuscleGroup, features: &[f32; PRIOR_TERMS]) -> f32 {
+        let force: f32 = group.prior_n.iter().zip(features).map(|(c, x)| c * x).sum();
+        let a = force / group.f_max_n;
+        // `max` first: NaN becomes 0.
+        a.max(0.0).min(self.activation_max)
     }
 
     /// Contact forces (N) and group forces (N) from a QP solution `x` (activations and body
@@ -326,6 +412,10 @@ impl<const K: usize> ReducedModel<K> {
         if !(self.contact_weight >= 1e-6 && self.contact_weight <= 1.0) {
             return Err(ModelError::ContactWeight);
         }
+        let (lo_a, hi_a) = ACTIVATION_MAX_RANGE;
+        if !(self.activation_max >= lo_a && self.activation_max <= hi_a) {
+            return Err(ModelError::ActivationMax);
+        }
         let (lo, hi) = (trajectory.flexion_min_rad, trajectory.flexion_max_rad);
         for (j, g) in self.groups.iter().enumerate() {
             let group = group_index(j);
@@ -339,6 +429,13 @@ impl<const K: usize> ReducedModel<K> {
                 .chain(g.tibial_point_m.cubics());
             if !cubics.into_iter().all(|c| c.is_finite()) {
                 return Err(ModelError::NonFiniteCoefficient { group });
+            }
+            if !g
+                .prior_n
+                .iter()
+                .all(|c| c.abs() <= PRIOR_COEFFICIENT_LIMIT_N)
+            {
+                return Err(ModelError::Prior { group });
             }
             for c in g.tibial_point_m.cubics() {
                 #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is out of the box

@@ -8,7 +8,7 @@
 //!
 //! ```toml
 //! format = "genu-device-config"
-//! version = 1                       # genu_core::config::CONFIG_FORMAT_VERSION
+//! version = 2                       # genu_core::config::CONFIG_FORMAT_VERSION
 //! config-version = 1
 //!
 //! [trajectory]
@@ -20,12 +20,14 @@
 //! [model]
 //! body-weight-n = 700.0
 //! contact-weight = 0.001
+//! activation-max = 1.0              # upper bound of f_j / f_max,j
 //!
 //! [[model.groups]]
 //! name = "vasti"                    # optional, for the reader; not in the binary record
 //! f-max-n = 4530.0
 //! direction = { x = [...], y = [...], z = [...] }
 //! tibial-point-m = { x = [...], y = [...], z = [...] }
+//! prior-n = [0.0, ...]              # 10 group-force prior coefficients (genu_core::reduced)
 //!
 //! [limits]
 //! flexion-min-rad = -0.5235988
@@ -37,7 +39,7 @@ use std::path::{Path, PathBuf};
 
 use genu_core::config::{CONFIG_FORMAT_VERSION, ConfigError, DeviceConfig, Limits};
 use genu_core::contact::{Cubic, PointPath, Trajectory};
-use genu_core::reduced::{MuscleGroup, ReducedModel};
+use genu_core::reduced::{MuscleGroup, PRIOR_TERMS, ReducedModel};
 use serde::{Deserialize, Serialize};
 
 /// The `format` value of the TOML view.
@@ -127,6 +129,8 @@ pub struct GroupToml {
     pub direction: PathToml,
     /// Tibial point (m).
     pub tibial_point_m: PathToml,
+    /// Group-force prior coefficients (N per feature of `genu_core::reduced::prior_features`).
+    pub prior_n: [f64; PRIOR_TERMS],
 }
 
 /// `[model]`.
@@ -137,6 +141,8 @@ pub struct ModelToml {
     pub body_weight_n: f64,
     /// Contact-force weight of the objective.
     pub contact_weight: f64,
+    /// Upper bound of the group activations.
+    pub activation_max: f64,
     /// The groups, in variable order.
     pub groups: Vec<GroupToml>,
 }
@@ -219,6 +225,7 @@ impl ConfigToml {
                 f_max_n: f64::from(g.f_max_n),
                 direction: path_toml(&g.direction),
                 tibial_point_m: path_toml(&g.tibial_point_m),
+                prior_n: g.prior_n.map(f64::from),
             })
             .collect();
         Self {
@@ -236,6 +243,7 @@ impl ConfigToml {
             model: ModelToml {
                 body_weight_n: f64::from(config.model.body_weight_n),
                 contact_weight: f64::from(config.model.contact_weight),
+                activation_max: f64::from(config.model.activation_max),
                 groups,
             },
             limits: LimitsToml {
@@ -291,6 +299,7 @@ impl ConfigToml {
                 f_max_n: narrow(t.f_max_n),
                 direction: point_path(&t.direction),
                 tibial_point_m: point_path(&t.tibial_point_m),
+                prior_n: t.prior_n.map(narrow),
             };
         }
         let t = &self.trajectory;
@@ -309,6 +318,7 @@ impl ConfigToml {
                 groups,
                 body_weight_n: narrow(self.model.body_weight_n),
                 contact_weight: narrow(self.model.contact_weight),
+                activation_max: narrow(self.model.activation_max),
             },
             limits: Limits {
                 flexion_min_rad: narrow(l.flexion_min_rad),
@@ -412,7 +422,10 @@ mod tests {
     #[test]
     fn binary_and_toml_round_trip_exactly() {
         let dir = tempfile::tempdir().unwrap();
-        let config = stand_in::config(745.3);
+        let mut config = stand_in::config(745.3);
+        config.model.activation_max = 3.0;
+        config.model.groups[8].prior_n[5] = -123.25;
+        config.model.groups[0].prior_n[9] = 0.1;
         let bin = dir.path().join("device.cfg");
         let view = dir.path().join("device.toml");
         write(&bin, &config, None).unwrap();
@@ -423,6 +436,7 @@ mod tests {
         let text = std::fs::read_to_string(&view).unwrap();
         assert!(text.contains("format = \"genu-device-config\""), "{text}");
         assert!(text.contains("name = \"vasti\""), "{text}");
+        assert!(text.contains("activation-max = 3.0"), "{text}");
     }
 
     #[test]

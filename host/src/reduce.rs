@@ -45,14 +45,31 @@
 //! [`SAMPLES`] evenly spaced flexions on `0..=FLEXION_MAX_DEG`; the fit is then evaluated in
 //! `f32` as the device does and its residuals reported ([`GroupFit`]). The group strength is
 //! the sum of the members' `max_isometric_force` (Delp et al. 1990 as in gait2392).
+//!
+//! # Group-force prior ([`Reduction::fit_prior`])
+//! The device's objective pulls each group towards a prior `f̂_j = c_j · φ` (the features
+//! [`genu_core::reduced::prior_features`] of the sample: 1, θ…θ³, the knee load in BW and
+//! BW·m; why, in [`genu_core::reduced`]). The coefficients are the least-squares fit (SVD) of the
+//! **full model's** group forces (the sum of the members' `muscle_forces_n` of the static
+//! optimisation) on the stance samples of the same trial, frame by frame; nothing is fitted to
+//! measured forces. [`PriorTerms::Load`] fits the constant and the six load terms (the flexion
+//! terms stay zero), [`PriorTerms::LoadFlexion`] all ten. The activation bound `a_max` becomes
+//! the full model's largest group activation on the trial rounded up to an integer (the full
+//! static optimisation has no upper bound, so the reduced one must allow what it used). On JW
+//! og3 the fit and the comparison in `host/tests/reduced_vs_full.rs` use the same trial: the
+//! numbers there are in-sample, with a leave-out check within the trial beside them.
 
 use genu_core::config::{DeviceConfig, Limits};
 use genu_core::contact::{Cubic, PointPath, Trajectory};
-use genu_core::reduced::{DEFAULT_CONTACT_WEIGHT, MuscleGroup, ReducedModel};
+use genu_core::reduced::{
+    ACTIVATION_MAX_RANGE, DEFAULT_CONTACT_WEIGHT, MuscleGroup, PRIOR_TERMS, ReducedModel,
+    prior_features,
+};
 use nalgebra::{
     DMatrix, DVector, Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
 };
 
+use crate::forces::contact::ContactForces;
 use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
 use crate::msk::joint_centre::{JointCentreError, PelvisMarkers, Side, hip_centre_regression};
 use crate::msk::reference::ReferencePose;
@@ -184,6 +201,10 @@ pub enum ReduceError {
     /// The line fit is singular or not finite.
     #[error("group {0}: the cubic fit is singular or not finite")]
     Fit(String),
+    /// The prior cannot be fitted: too few solved stance frames with a stream sample, or a
+    /// singular or non-finite least-squares problem.
+    #[error("group-force prior: {0}")]
+    Prior(String),
     /// The number of groups differs from the configuration's.
     #[error("{found} groups, the device configuration has {expected}")]
     GroupCount {
@@ -478,8 +499,120 @@ pub struct GroupFit {
 /// The result of [`reduce`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reduction {
-    /// The groups, in variable order.
+    /// The groups, in variable order (their `group.prior_n` set by [`Reduction::fit_prior`]).
     pub groups: Vec<GroupFit>,
+    /// Upper bound of the group activations ([`ReducedModel::activation_max`]): 1 unless a
+    /// prior was fitted.
+    pub activation_max: f64,
+}
+
+/// Which features of [`prior_features`] the group-force prior uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PriorTerms {
+    /// No prior: the format-1 objective `½Σ(f/f_max)²`, activations bounded by 1.
+    None,
+    /// The constant and the six load components (BW, BW·m); `genu reduce`'s default: on JW og3
+    /// it extrapolates best to frames it was not fitted on.
+    Load,
+    /// As `Load`, plus θ, θ², θ³.
+    LoadFlexion,
+}
+
+impl PriorTerms {
+    /// Indices into [`prior_features`] that are fitted (the others stay zero).
+    pub fn indices(self) -> &'static [usize] {
+        match self {
+            Self::None => &[],
+            Self::Load => &[0, 4, 5, 6, 7, 8, 9],
+            Self::LoadFlexion => &[0, 1, 2, 3, 4, 5, 6, 7, 8, 9],
+        }
+    }
+
+    /// A short name for reports: `none`, `load` or `load-flexion`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Load => "load",
+            Self::LoadFlexion => "load-flexion",
+        }
+    }
+}
+
+/// How well one group's prior reproduces the full model's group force over the fitted frames
+/// (the prior as the device evaluates it: `f32` coefficients, clamped).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PriorGroupFit {
+    /// The group's name.
+    pub name: String,
+    /// The full model's mean group force over the fitted frames (N).
+    pub mean_n: f64,
+    /// RMS of prior minus full-model group force (N).
+    pub rms_n: f64,
+    /// Coefficient of determination of the prior against the full-model group force.
+    pub r_squared: f64,
+}
+
+/// The result of [`Reduction::fit_prior`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PriorFit {
+    /// The terms fitted.
+    pub terms: PriorTerms,
+    /// Frames fitted.
+    pub frames: usize,
+    /// The activation bound set ([`Reduction::activation_max`]).
+    pub activation_max: f64,
+    /// Per group, in variable order.
+    pub groups: Vec<PriorGroupFit>,
+}
+
+/// One fitting frame: features and the full model's group forces (N).
+type PriorRow = ([f64; PRIOR_TERMS], Vec<f64>);
+
+/// Features and full-model group forces of every solved stance frame of `full` that has a
+/// sample in `stream` (matched by time to 1 µs), in frame order.
+fn prior_rows(
+    groups: &[GroupFit],
+    full: &ContactForces,
+    stream: &[crate::stream::StreamSample],
+    trajectory: &Trajectory,
+    body_weight_n: f32,
+) -> Result<Vec<PriorRow>, ReduceError> {
+    let members = groups
+        .iter()
+        .map(|g| {
+            g.members
+                .iter()
+                .map(|m| {
+                    full.muscles.iter().position(|x| x == m).ok_or_else(|| {
+                        ReduceError::Prior(format!(
+                            "group {}: the full model has no unit {m}",
+                            g.name
+                        ))
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut rows = Vec::new();
+    for (frame, sol) in full.solved() {
+        let Some(s) = stream
+            .iter()
+            .find(|s| (s.time_s - frame.time_s).abs() < 1e-6)
+        else {
+            continue;
+        };
+        let theta = trajectory
+            .evaluate(s.sample.flexion_rad)
+            .map_err(ReduceError::Trajectory)?
+            .flexion_rad;
+        let phi = prior_features(theta, &s.sample, body_weight_n).map(f64::from);
+        let forces = members
+            .iter()
+            .map(|idx| idx.iter().map(|&k| sol.muscle_forces_n[k]).sum())
+            .collect();
+        rows.push((phi, forces));
+    }
+    Ok(rows)
 }
 
 /// Least-squares cubic `c0 + c1 θ + c2 θ² + c3 θ³` through `(theta, values)` (SVD).
@@ -603,6 +736,7 @@ pub fn reduce(
                 .sum::<f64>() as f32,
             direction: fit_path(&flexions, &dirs).ok_or_else(fit_err)?,
             tibial_point_m: fit_path(&flexions, &points).ok_or_else(fit_err)?,
+            prior_n: [0.0; PRIOR_TERMS],
         };
         let (mut p2, mut pmax, mut a2, mut amax) = (0.0, 0.0f64, 0.0, 0.0f64);
         let (mut m2, mut mmax) = (0.0, 0.0f64);
@@ -635,7 +769,10 @@ pub fn reduce(
             moment_arm_max_m: mmax,
         });
     }
-    Ok(Reduction { groups })
+    Ok(Reduction {
+        groups,
+        activation_max: 1.0,
+    })
 }
 
 impl Reduction {
@@ -655,10 +792,116 @@ impl Reduction {
                 found: self.groups.len(),
                 expected: K,
             })?;
+        #[allow(clippy::cast_possible_truncation)] // the device's precision
         Ok(ReducedModel {
             groups,
             body_weight_n,
             contact_weight: DEFAULT_CONTACT_WEIGHT,
+            activation_max: self.activation_max as f32,
+        })
+    }
+
+    /// Fits the group-force prior (module docs) to the full model `full` on the stance
+    /// samples `stream` of the same trial, using the frames whose index among the matched
+    /// solved frames satisfies `fit_on` (all of them for the device; a subset for leave-out
+    /// checks), and sets the groups' `prior_n` and [`Reduction::activation_max`].
+    /// [`PriorTerms::None`] clears them (format-1 objective).
+    pub fn fit_prior(
+        &mut self,
+        full: &ContactForces,
+        stream: &[crate::stream::StreamSample],
+        trajectory: &Trajectory,
+        body_weight_n: f32,
+        terms: PriorTerms,
+        fit_on: impl Fn(usize) -> bool,
+    ) -> Result<PriorFit, ReduceError> {
+        for g in &mut self.groups {
+            g.group.prior_n = [0.0; PRIOR_TERMS];
+        }
+        self.activation_max = 1.0;
+        let rows: Vec<PriorRow> =
+            prior_rows(&self.groups, full, stream, trajectory, body_weight_n)?
+                .into_iter()
+                .enumerate()
+                .filter(|(i, _)| fit_on(*i))
+                .map(|(_, r)| r)
+                .collect();
+        let idx = terms.indices();
+        if terms == PriorTerms::None {
+            return Ok(PriorFit {
+                terms,
+                frames: 0,
+                activation_max: 1.0,
+                groups: Vec::new(),
+            });
+        }
+        if rows.len() < 2 * idx.len() {
+            return Err(ReduceError::Prior(format!(
+                "{} frames for {} terms",
+                rows.len(),
+                idx.len()
+            )));
+        }
+        let a = DMatrix::from_fn(rows.len(), idx.len(), |i, j| rows[i].0[idx[j]]);
+        let svd = a.svd(true, true);
+        // Largest full-model activation, rounded up: the reduced bound must allow it.
+        let mut peak = 1.0f64;
+        for (j, g) in self.groups.iter().enumerate() {
+            for (_, f) in &rows {
+                peak = peak.max(f[j] / g.f_max_n);
+            }
+        }
+        let (lo, hi) = ACTIVATION_MAX_RANGE;
+        self.activation_max = peak.ceil().clamp(f64::from(lo), f64::from(hi));
+        let mut fits = Vec::with_capacity(self.groups.len());
+        for (j, g) in self.groups.iter_mut().enumerate() {
+            let b = DVector::from_iterator(rows.len(), rows.iter().map(|(_, f)| f[j]));
+            let x = svd
+                .solve(&b, 1e-12)
+                .map_err(|e| ReduceError::Prior(format!("group {}: {e}", g.name)))?;
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err(ReduceError::Prior(format!(
+                    "group {}: non-finite coefficient",
+                    g.name
+                )));
+            }
+            for (k, &i) in idx.iter().enumerate() {
+                #[allow(clippy::cast_possible_truncation)] // the device's precision
+                {
+                    g.group.prior_n[i] = x[k] as f32;
+                }
+            }
+            let upper = self.activation_max * g.f_max_n;
+            let n = rows.len() as f64;
+            let mean_n = b.sum() / n;
+            let (mut ss_res, mut ss_tot) = (0.0, 0.0);
+            for (phi, f) in &rows {
+                let prior: f64 = g
+                    .group
+                    .prior_n
+                    .iter()
+                    .zip(phi)
+                    .map(|(c, v)| f64::from(*c) * v)
+                    .sum();
+                ss_res += (prior.clamp(0.0, upper) - f[j]).powi(2);
+                ss_tot += (f[j] - mean_n).powi(2);
+            }
+            fits.push(PriorGroupFit {
+                name: g.name.clone(),
+                mean_n,
+                rms_n: (ss_res / n).sqrt(),
+                r_squared: if ss_tot > 0.0 {
+                    1.0 - ss_res / ss_tot
+                } else {
+                    0.0
+                },
+            });
+        }
+        Ok(PriorFit {
+            terms,
+            frames: rows.len(),
+            activation_max: self.activation_max,
+            groups: fits,
         })
     }
 

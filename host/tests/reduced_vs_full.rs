@@ -16,9 +16,18 @@
 //!   members' forces), and `N_m`, `N_l` solve the reduced model's three equations in the
 //!   least-squares sense: what the equations, lines of action and knee load account for once
 //!   the force sharing is the full model's.
+//! - **E** as B with the group-force prior fitted to the full model's group forces
+//!   (`genu reduce`'s default, `--prior load`: constant + knee load; activation bound from the
+//!   full model), the device objective `½Σ((f − f̂)/f_max)²`, the f32 estimator;
+//! - **F** as E with the flexion cubic in the prior too (`--prior load-flexion`).
+//!
+//! **E and F are fitted and evaluated on the same trial (JW has only og3): in-sample.** Two
+//! leave-out checks within og3 refit E's prior on part of the stance frames and compare on the
+//! others only: even frames → odd frames (interpolation), and first + third quarters → second +
+//! fourth (extrapolation to phases not seen).
 //!
 //! It also checks that the committed `fixtures/jw-og3-device-config.bin` is what `genu reduce`
-//! makes today (variant B's fit). Skipped without the data.
+//! makes today (variant E's fit). Skipped without the data.
 
 use genu_core::contact::LCP;
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
@@ -28,7 +37,7 @@ use genu_host::implant::{body_weight_n, read_implant_csv};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
 use genu_host::qp_reference::solve_reference;
-use genu_host::reduce::{self, Leg, Reduction, Weighting};
+use genu_host::reduce::{self, Leg, PriorTerms, Reduction, Weighting};
 use genu_host::static_opt::StaticOptConfig;
 use genu_host::validate::{CompartmentAgreement, compartments, implant_curves, stance_curves};
 
@@ -170,8 +179,17 @@ fn full_group_forces(
 
 /// RMSE (N) of `a` against the full model, per compartment, frame by frame (matched by time).
 fn rmse_vs_full(a: &Series, full: &ContactForces) -> (f64, f64, usize) {
+    rmse_vs_full_on(a, full, |_| true)
+}
+
+/// As [`rmse_vs_full`] over the solved frames whose index satisfies `on`.
+fn rmse_vs_full_on(
+    a: &Series,
+    full: &ContactForces,
+    on: impl Fn(usize) -> bool,
+) -> (f64, f64, usize) {
     let (mut m2, mut l2, mut n) = (0.0, 0.0, 0usize);
-    for (f, s) in full.solved() {
+    for (_, (f, s)) in full.solved().enumerate().filter(|(i, _)| on(*i)) {
         let (_, m, l) = a
             .iter()
             .find(|(t, _, _)| (t - f.time_s).abs() < 1e-9)
@@ -257,6 +275,37 @@ fn reduced_against_full_and_implant_on_jw_og3() {
             g.name
         );
     }
+    // The device's body weight, as `genu reduce` computes it.
+    #[allow(clippy::cast_possible_truncation)]
+    let bw_device = (66.7f64 * 9.81) as f32;
+    let stream = run.dynamics.stream(true);
+    let with_prior = |terms: PriorTerms, fit_on: &dyn Fn(usize) -> bool| {
+        let mut r = fit_b.clone();
+        let p = r
+            .fit_prior(&full, &stream, &LCP, bw_device, terms, fit_on)
+            .unwrap();
+        (r, p)
+    };
+    let (fit_e, prior_e) = with_prior(PriorTerms::Load, &|_| true);
+    let (fit_f, prior_f) = with_prior(PriorTerms::LoadFlexion, &|_| true);
+    for p in [&prior_e, &prior_f] {
+        eprintln!(
+            "prior {} ({} frames, activation bound {}):",
+            p.terms.label(),
+            p.frames,
+            p.activation_max
+        );
+        for g in &p.groups {
+            eprintln!(
+                "  {:22} full mean {:7.1} N, prior RMS {:6.1} N, R² {:.3}",
+                g.name, g.mean_n, g.rms_n, g.r_squared
+            );
+        }
+    }
+    let (series_e, means_e) = device(&run, &fit_e, bw);
+    for (g, r) in fit_e.groups.iter().zip(&means_e) {
+        eprintln!("mean stance force {:22}: reduced (E) {r:7.1} N", g.name);
+    }
     let variants = [
         ("A f_max pooling", series_a),
         ("B force pooling", series_b),
@@ -268,18 +317,20 @@ fn reduced_against_full_and_implant_on_jw_og3() {
             "D force pooling, full model's group forces",
             full_group_forces(&run, &fit_b, &full, bw),
         ),
+        ("E force pooling, load prior (in-sample)", series_e),
+        (
+            "F force pooling, load + flexion prior (in-sample)",
+            device(&run, &fit_f, bw).0,
+        ),
     ];
-    #[allow(clippy::cast_possible_truncation)]
-    let config_b = fit_b
-        .config::<DEFAULT_GROUPS>(&LCP, (66.7f64 * 9.81) as f32)
-        .unwrap();
+    let config_e = fit_e.config::<DEFAULT_GROUPS>(&LCP, bw_device).unwrap();
     let committed = genu_host::device_config::read::<DEFAULT_GROUPS>(
         &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../fixtures/jw-og3-device-config.bin"),
     )
     .unwrap();
-    let committed_matches = config_b == committed;
-    eprintln!("committed config is genu reduce's (force pooling): {committed_matches}");
+    let committed_matches = config_e == committed;
+    eprintln!("committed config is genu reduce's (force pooling, load prior): {committed_matches}");
     let mut results = Vec::new();
     for (name, series) in &variants {
         let (m, l, n) = rmse_vs_full(series, &full);
@@ -294,16 +345,36 @@ fn reduced_against_full_and_implant_on_jw_og3() {
         );
         results.push((m / bw, l / bw));
     }
+    // Leave-out checks of E's prior within og3: refit on part of the frames, compare on the rest.
+    let quarter = |i: usize| i * 4 / full.frames_solved();
+    let splits: [(&str, &dyn Fn(usize) -> bool); 2] = [
+        ("even → odd frames", &|i| i % 2 == 0),
+        ("quarters 1 + 3 → 2 + 4", &|i| quarter(i) % 2 == 0),
+    ];
+    let mut leave_out = Vec::new();
+    for (name, fit_on) in splits {
+        let (fit, p) = with_prior(PriorTerms::Load, fit_on);
+        let (series, _) = device(&run, &fit, bw);
+        let (m, l, n) = rmse_vs_full_on(&series, &full, |i| !fit_on(i));
+        eprintln!(
+            "E leave-out {name} (fit {} frames, evaluated on {n}): medial RMSE {m:.1} N = {:.3} BW, lateral {l:.1} N = {:.3} BW",
+            p.frames,
+            m / bw,
+            l / bw
+        );
+        leave_out.push((m / bw, l / bw));
+    }
     // Measured on JW og3 (LCP knee): A 0.331 / 0.667 BW,
-    // B 0.271 / 0.660, C 0.107 / 0.551, D 0.043 / 0.045. The 0.15 BW is not met by the
-    // device model (B): with the full model's force sharing (D) the reduced equations, lines
-    // of action and inverse-dynamics load reproduce the full model to 0.05 BW, so what is left
-    // is the sharing itself, which in the full model is also set by the hip and ankle
-    // equilibrium of the biarticular units, and the reduced model cannot see. Mostly TFL/ITB:
-    // mean over stance 300 N in the full model (the hip abduction moment; its SO has no upper
-    // bound, TFL's f_max is 233 N), 2 N in the reduced one, and it loads the lateral
-    // compartment.
-    let [a, b, _c, d] = results[..] else {
+    // B 0.271 / 0.660, C 0.107 / 0.551, D 0.043 / 0.045. B misses the 0.15 BW: with the
+    // full model's force sharing (D) the reduced equations, lines of action and
+    // inverse-dynamics load reproduce the full model to 0.05 BW, so what is left is the sharing
+    // itself, which in the full model is also set by the hip and ankle equilibrium of the
+    // biarticular units, and a knee-only objective cannot see. Mostly TFL/ITB: mean over stance
+    // 300 N in the full model (the hip abduction moment; its SO has no upper bound, TFL's f_max
+    // is 233 N, it reaches 2.8 f_max), 2 N in B, and it loads the lateral compartment. E's
+    // prior carries that demand (and lifts the activation bound to 3): see the table printed
+    // above for its numbers.
+    let [a, b, _c, d, e, _f] = results[..] else {
         unreachable!()
     };
     // The reduced equations with the full model's group forces: 0.06 BW allows the cubic fits'
@@ -311,6 +382,14 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     assert!(d.0 <= 0.06 && d.1 <= 0.06, "D {d:?}");
     // Force pooling moves the lines towards the full model's: no worse than f_max pooling.
     assert!(b.0 <= a.0 && b.1 <= a.1, "A {a:?} B {b:?}");
+    // The acceptance line, in-sample (fit and evaluation on og3).
+    assert!(e.0 <= 0.15 && e.1 <= 0.15, "E {e:?}");
+    // Interpolation within the trial holds the target too.
+    let even_odd = leave_out[0];
+    assert!(
+        even_odd.0 <= 0.15 && even_odd.1 <= 0.15,
+        "even/odd {even_odd:?}"
+    );
     assert!(
         committed_matches,
         "regenerate the fixture (fixtures/README.md)"

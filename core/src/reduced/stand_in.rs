@@ -12,11 +12,13 @@
 //!   extension and a flexor past ≈ 45°. Medial and lateral groups sit ±25–40 mm from the
 //!   midline, so they also carry frontal-plane moment.
 //!
+//! No group-force prior, activations bounded by 1 (the format-1 objective).
+//!
 //! Right knee, tibia frame (X anterior, Y proximal, Z lateral), metres.
 
 use core::f32::consts::FRAC_PI_2;
 
-use super::{DEFAULT_CONTACT_WEIGHT, MuscleGroup, ReducedModel};
+use super::{DEFAULT_CONTACT_WEIGHT, MuscleGroup, PRIOR_TERMS, ReducedModel};
 use crate::config::{DeviceConfig, Limits};
 use crate::contact::{Cubic, LCP, PointPath};
 
@@ -60,6 +62,7 @@ const fn group(f_max_n: f32, point_m: [f32; 3], d0: [f32; 3], d90: [f32; 3]) -> 
         f_max_n,
         direction: linear(d0, d90),
         tibial_point_m: PointPath::fixed(point_m),
+        prior_n: [0.0; PRIOR_TERMS],
     }
 }
 
@@ -121,6 +124,7 @@ pub const fn model(body_weight_n: f32) -> ReducedModel<GROUPS> {
         ],
         body_weight_n,
         contact_weight: DEFAULT_CONTACT_WEIGHT,
+        activation_max: 1.0,
     }
 }
 

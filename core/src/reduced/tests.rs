@@ -23,9 +23,11 @@ fn one_group_model() -> ReducedModel<1> {
             f_max_n: 1000.0,
             direction: PointPath::fixed([0.0, 1.0, 0.0]),
             tibial_point_m: PointPath::fixed([0.0, 0.0, 0.0]),
+            prior_n: [0.0; PRIOR_TERMS],
         }],
         body_weight_n: 700.0,
         contact_weight: DEFAULT_CONTACT_WEIGHT,
+        activation_max: 1.0,
     }
 }
 
@@ -277,4 +279,78 @@ fn validation_names_what_is_wrong() {
     let mut t = LCP;
     t.lateral_tibia.z = crate::contact::Cubic::constant(-0.015);
     assert_eq!(check(good, &t), Err(ModelError::ContactSpacing));
+    for bad in [0.5, 101.0, f32::NAN, f32::INFINITY] {
+        let mut m = good;
+        m.activation_max = bad;
+        assert_eq!(check(m, &LCP), Err(ModelError::ActivationMax), "{bad}");
+    }
+    for bad in [f32::NAN, f32::NEG_INFINITY, 2e6] {
+        let mut m = good;
+        m.groups[8].prior_n[4] = bad;
+        assert_eq!(check(m, &LCP), Err(ModelError::Prior { group: 8 }), "{bad}");
+    }
+    let mut m = good;
+    m.groups[8].prior_n = [PRIOR_COEFFICIENT_LIMIT_N; PRIOR_TERMS];
+    m.activation_max = 100.0;
+    assert_eq!(check(m, &LCP), Ok(()));
+}
+
+/// The prior's linear term: `f_j = −clamp(c·φ, 0, a_max f_max)/f_max`, with φ recomputed here.
+#[test]
+fn prior_sets_the_linear_term_and_is_clamped() {
+    let sample = Sample {
+        flexion_rad: 0.5,
+        force_n: [70.0, -1400.0, 35.0],
+        moment_nm: [14.0, 7.0, -21.0],
+    };
+    let phi = prior_features(0.5, &sample, 700.0);
+    assert_eq!(
+        phi,
+        [1.0, 0.5, 0.25, 0.125, 0.1, -2.0, 0.05, 0.02, 0.01, -0.03]
+    );
+    let mut m = stand_in::model(700.0);
+    let contact = LCP.evaluate(sample.flexion_rad).unwrap();
+    // No prior: f = +0 bit for bit, upper bounds 1 (the format-1 problem).
+    let p0 = m.problem::<12>(&contact, &sample).unwrap();
+    assert!(p0.f.iter().all(|v| v.to_bits() == 0));
+    assert!(p0.x_upper[..10].iter().all(|&u| u == 1.0));
+    m.activation_max = 3.0;
+    // TFL (f_max 233 N): 100 N + 50 N per BW of −F_y → 200 N, a = 200/233.
+    m.groups[8].prior_n[0] = 100.0;
+    m.groups[8].prior_n[5] = -50.0;
+    // Vasti: negative prior → clamped to 0; rectus femoris: beyond a_max → a_max.
+    m.groups[0].prior_n[0] = -10.0;
+    m.groups[1].prior_n[1] = 1e5;
+    let p = m.problem::<12>(&contact, &sample).unwrap();
+    assert!((p.f[8] + 200.0 / 233.0).abs() < 1e-6, "{}", p.f[8]);
+    assert_eq!(p.f[0].to_bits(), 0);
+    assert_eq!(p.f[1], -3.0);
+    assert!(p.x_upper[..10].iter().all(|&u| u == 3.0));
+    assert_eq!(p.H, p0.H);
+    assert_eq!(p.A, p0.A);
+    // A prior that balances the knee by itself is the solution, up to the pull of the contact
+    // term (gradient w·n ≈ 1e-3 × 2 BW in activation units): the QP keeps it within 5e-3 f_max.
+    let solved = |m: &ReducedModel<10>| {
+        let p = m.problem::<12>(&contact, &sample).unwrap();
+        let s = Solver::<f64, 12, ROWS>::new(Settings::default())
+            .unwrap()
+            .solve(&p.cast::<f64>(), None);
+        assert_eq!(s.status, Status::Solved);
+        m.forces(&s.x)
+    };
+    let (_, _, groups0) = solved(&stand_in::model(700.0));
+    let mut m = stand_in::model(700.0);
+    for (g, f) in m.groups.iter_mut().zip(groups0) {
+        g.prior_n[0] = f;
+    }
+    let (_, _, groups) = solved(&m);
+    for ((a, b), g) in groups.iter().zip(groups0).zip(&m.groups) {
+        assert!((a - b).abs() < 5e-3 * g.f_max_n, "{a} vs {b}");
+    }
+    // Pulling TFL's prior up raises TFL and the lateral load (it inserts laterally).
+    let (_, lat0, _) = solved(&m);
+    m.groups[8].prior_n[0] += 150.0;
+    let (_, lat1, g1) = solved(&m);
+    assert!(g1[8] > groups0[8] + 50.0, "{} vs {}", g1[8], groups0[8]);
+    assert!(lat1 > lat0, "{lat1} vs {lat0}");
 }

@@ -5,8 +5,11 @@
 //! kinematics, inverse dynamics and static optimisation ([`genu_host::forces::contact`], the
 //! knee on the same trajectory, Moissenet 2014 objective) give each unit's mean force over
 //! stance, its weight ([`Weighting::mean_stance_forces`]). `--weighting max-isometric-force`
-//! pools by strength instead (no static optimisation). The group strength is the pooled
-//! `f_max` either way.
+//! pools by strength instead. The group strength is the pooled `f_max` either way.
+//!
+//! By default (`--prior load`) the configuration also carries the group-force prior fitted to
+//! the same static optimisation's group forces ([`Reduction::fit_prior`]), and the activation
+//! bound it needs; `--prior none` gives the format-1 objective `½Σ(f/f_max)²` with `f ≤ f_max`.
 
 use std::path::{Path, PathBuf};
 
@@ -17,7 +20,9 @@ use genu_host::forces::contact::contact_forces;
 use genu_host::forces::{InverseDynamicsOptions, run_trial};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
-use genu_host::reduce::{self, DEFAULT_GROUPS as GROUP_SPECS, Leg, Weighting};
+use genu_host::reduce::{
+    self, DEFAULT_GROUPS as GROUP_SPECS, Leg, PriorTerms, Reduction, Weighting,
+};
 use genu_host::static_opt::StaticOptConfig;
 
 /// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
@@ -52,6 +57,11 @@ pub struct ReduceArgs {
     /// forces on the trial (static optimisation, the default) or by max isometric force.
     #[arg(long, value_enum, default_value_t = Pooling::Force)]
     weighting: Pooling,
+    /// The group-force prior of the device objective, fitted to the full model's group forces
+    /// on the trial: the constant and the knee load (default), also the flexion cubic, or none
+    /// (the objective ½Σ(f/f_max)², activations ≤ 1).
+    #[arg(long, value_enum, default_value_t = Prior::Load)]
+    prior: Prior,
     /// Print the groups and fit residuals as JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -64,6 +74,27 @@ enum Pooling {
     Force,
     /// Each member's max isometric force.
     MaxIsometricForce,
+}
+
+/// `--prior`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Prior {
+    /// No prior.
+    None,
+    /// Constant and the six knee-load components.
+    Load,
+    /// As `load`, plus θ, θ², θ³.
+    LoadFlexion,
+}
+
+impl Prior {
+    fn terms(self) -> PriorTerms {
+        match self {
+            Self::None => PriorTerms::None,
+            Self::Load => PriorTerms::Load,
+            Self::LoadFlexion => PriorTerms::LoadFlexion,
+        }
+    }
 }
 
 fn or_data(path: Option<&PathBuf>, relative: &str) -> PathBuf {
@@ -94,42 +125,64 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
     let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
     let model = genu_host::osim::read(&model_path)?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
-    let (leg, weighting, full_frames) = match args.weighting {
-        Pooling::MaxIsometricForce => {
-            let trial = genu_host::c3d::read_c3d(&trial_path)?;
-            let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
-                .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
-            (leg, Weighting::MaxIsometricForce, None)
-        }
-        Pooling::Force => {
-            let options = InverseDynamicsOptions {
-                body_mass_kg: args.mass_kg,
-                ..InverseDynamicsOptions::jw()
-            };
-            let knee = KneeModel::ContactPoints(trajectory);
-            let run = run_trial(&trial_path, knee, &options, |_| {})?;
-            let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right)
-                .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
-            let full = contact_forces(
-                &run,
-                &leg.muscles,
-                &options,
-                StaticOptConfig::default(),
-                |_| {},
-            )?;
-            let w = Weighting::mean_stance_forces(&full, Side::Right).with_context(|| {
-                format!(
-                    "{}: no stance frame of the static optimisation solved",
-                    trial_path.display()
-                )
-            })?;
-            (leg, w, Some((full.frames_solved(), full.frames.len())))
-        }
-    };
-    let reduction = reduce::reduce(&leg, &trajectory, &GROUP_SPECS, &weighting)
-        .with_context(|| format!("{}: reduction", model_path.display()))?;
     #[allow(clippy::cast_possible_truncation)] // the device's precision
     let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
+    let needs_full = args.weighting == Pooling::Force || args.prior != Prior::None;
+    let (leg, weighting, full) = if needs_full {
+        let options = InverseDynamicsOptions {
+            body_mass_kg: args.mass_kg,
+            ..InverseDynamicsOptions::jw()
+        };
+        let knee = KneeModel::ContactPoints(trajectory);
+        let run = run_trial(&trial_path, knee, &options, |_| {})?;
+        let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right)
+            .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
+        let full = contact_forces(
+            &run,
+            &leg.muscles,
+            &options,
+            StaticOptConfig::default(),
+            |_| {},
+        )?;
+        let weighting = match args.weighting {
+            Pooling::MaxIsometricForce => Weighting::MaxIsometricForce,
+            Pooling::Force => {
+                Weighting::mean_stance_forces(&full, Side::Right).with_context(|| {
+                    format!(
+                        "{}: no stance frame of the static optimisation solved",
+                        trial_path.display()
+                    )
+                })?
+            }
+        };
+        let stream = run.dynamics.stream(true);
+        (leg, weighting, Some((full, stream)))
+    } else {
+        let trial = genu_host::c3d::read_c3d(&trial_path)?;
+        let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
+            .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
+        (leg, Weighting::MaxIsometricForce, None)
+    };
+    let mut reduction: Reduction = reduce::reduce(&leg, &trajectory, &GROUP_SPECS, &weighting)
+        .with_context(|| format!("{}: reduction", model_path.display()))?;
+    let prior = match &full {
+        Some((full, stream)) if args.prior != Prior::None => Some(
+            reduction
+                .fit_prior(
+                    full,
+                    stream,
+                    &trajectory,
+                    body_weight_n,
+                    args.prior.terms(),
+                    |_| true,
+                )
+                .with_context(|| format!("{}: group-force prior", trial_path.display()))?,
+        ),
+        _ => None,
+    };
+    let full_frames = full
+        .as_ref()
+        .map(|(f, _)| (f.frames_solved(), f.frames.len()));
     let config = reduction.config::<DEFAULT_GROUPS>(&trajectory, body_weight_n)?;
     let names = genu_core::reduced::stand_in::GROUP_NAMES;
     genu_host::device_config::write(&args.out, &config, Some(&names))?;
@@ -140,7 +193,9 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         let groups: Vec<serde_json::Value> = reduction
             .groups
             .iter()
-            .map(|g| {
+            .enumerate()
+            .map(|(j, g)| {
+                let fit = prior.as_ref().and_then(|p| p.groups.get(j));
                 serde_json::json!({
                     "name": g.name,
                     "members": g.members,
@@ -152,6 +207,10 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
                     "direction_max_deg": g.direction_max_deg,
                     "moment_arm_rms_mm": g.moment_arm_rms_m * 1e3,
                     "moment_arm_max_mm": g.moment_arm_max_m * 1e3,
+                    "prior_n": g.group.prior_n,
+                    "prior_rms_n": fit.map(|f| f.rms_n),
+                    "prior_r_squared": fit.map(|f| f.r_squared),
+                    "full_model_mean_force_n": fit.map(|f| f.mean_n),
                 })
             })
             .collect();
@@ -162,6 +221,9 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
             "weighting": weighting.label(),
             "full_model_frames_solved": full_frames.map(|f| f.0),
             "full_model_stance_frames": full_frames.map(|f| f.1),
+            "prior": args.prior.terms().label(),
+            "prior_frames": prior.as_ref().map(|p| p.frames),
+            "activation_max": reduction.activation_max,
             "groups": groups,
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -174,7 +236,7 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
             reduce::FLEXION_MAX_DEG,
             reduce::SAMPLES
         );
-        match full_frames {
+        match full_frames.filter(|_| args.weighting == Pooling::Force) {
             Some((solved, total)) => println!(
                 "pooling: members weighted by their mean stance force in the full model \
                  ({solved}/{total} stance frames solved); strength: pooled f_max"
@@ -206,6 +268,25 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
                 g.moment_arm_max_m * 1e3,
                 weights.join(", ")
             );
+        }
+        match &prior {
+            Some(p) => {
+                println!(
+                    "group-force prior ({} terms) fitted to the full model's group forces on {} \
+                     stance frames (in-sample); activations bounded by {}",
+                    p.terms.label(),
+                    p.frames,
+                    p.activation_max
+                );
+                println!("group                   full mean (N)  prior rms (N)  prior R²");
+                for f in &p.groups {
+                    println!(
+                        "{:22} {:13.1}  {:13.1}  {:8.3}",
+                        f.name, f.mean_n, f.rms_n, f.r_squared
+                    );
+                }
+            }
+            None => println!("no group-force prior: objective ½Σ(f/f_max)², activations ≤ 1"),
         }
         println!("wrote {}", args.out.display());
     }
