@@ -423,7 +423,40 @@ impl<const K: usize> DeviceConfig<K> {
     }
 
     /// Decodes and validates a record (checks in the order of the [module docs](self)).
+    ///
+    /// # Errors
+    /// As [`read_into`](Self::read_into).
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, ConfigError> {
+        let mut config = Self::blank();
+        Self::read_into(bytes, &mut config)?;
+        Ok(config)
+    }
+
+    /// A placeholder to decode into: zero groups, the LCP trajectory, default limits. It is
+    /// not valid (its body weight is 0).
+    #[must_use]
+    pub fn blank() -> Self {
+        Self {
+            config_version: 0,
+            trajectory: crate::contact::LCP,
+            model: ReducedModel {
+                groups: [MuscleGroup::default(); K],
+                body_weight_n: 0.0,
+                contact_weight: 0.0,
+                activation_max: 1.0,
+            },
+            limits: Limits::default(),
+        }
+    }
+
+    /// Decodes and validates a record into `out`, field by field, so that a device holds one
+    /// configuration on its stack rather than the copies a returned value makes (the default
+    /// model's is 1.7 kB). On error `out` holds whatever was decoded so far: a staging slot,
+    /// never the active configuration.
+    ///
+    /// # Errors
+    /// The first failed check, in the order of the [module docs](self).
+    pub fn read_into(bytes: &[u8], out: &mut Self) -> Result<(), ConfigError> {
         let len = Self::ENCODED_LEN;
         let wrong_length = ConfigError::WrongLength {
             expected: len,
@@ -464,17 +497,17 @@ impl<const K: usize> DeviceConfig<K> {
         if stored != computed {
             return Err(ConfigError::Crc { stored, computed });
         }
-        let config_version = r.u16();
+        out.config_version = r.u16();
         let record = bytes
             .get(HEADER_LEN..HEADER_LEN + contact::ENCODED_LEN)
             .unwrap_or(&[]);
-        let trajectory = Trajectory::from_bytes(record).map_err(ConfigError::TrajectoryRecord)?;
+        out.trajectory = Trajectory::from_bytes(record).map_err(ConfigError::TrajectoryRecord)?;
         r.pos = HEADER_LEN + contact::ENCODED_LEN;
-        let body_weight_n = r.f32();
-        let contact_weight = r.f32();
-        let activation_max = r.f32();
-        let mut groups = [MuscleGroup::default(); K];
-        for g in &mut groups {
+        let model = &mut out.model;
+        model.body_weight_n = r.f32();
+        model.contact_weight = r.f32();
+        model.activation_max = r.f32();
+        for g in &mut model.groups {
             g.f_max_n = r.f32();
             g.direction = r.path();
             g.tibial_point_m = r.path();
@@ -486,7 +519,7 @@ impl<const K: usize> DeviceConfig<K> {
         let (flexion_min_rad, flexion_max_rad, force_max_n, moment_max_nm) =
             (float(), float(), float(), float());
         let (jump_flexion_rad, jump_force_n, jump_moment_nm) = (float(), float(), float());
-        let limits = Limits {
+        out.limits = Limits {
             flexion_min_rad,
             flexion_max_rad,
             force_max_n,
@@ -498,19 +531,7 @@ impl<const K: usize> DeviceConfig<K> {
             warm_max_iterations: r.u16(),
             staleness_us: r.u32(),
         };
-        let config = Self {
-            config_version,
-            trajectory,
-            model: ReducedModel {
-                groups,
-                body_weight_n,
-                contact_weight,
-                activation_max,
-            },
-            limits,
-        };
-        config.validate()?;
-        Ok(config)
+        out.validate()
     }
 }
 

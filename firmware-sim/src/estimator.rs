@@ -43,8 +43,8 @@ impl Model for DefaultEstimator {
                 "the device configuration does not fit the upload buffer"
             );
         };
-        let config = DeviceConfig::<DEFAULT_GROUPS>::from_bytes(bytes)
-            .map_err(|e| config_error_detail(&e))?;
+        let mut config = DeviceConfig::<DEFAULT_GROUPS>::blank();
+        DeviceConfig::read_into(bytes, &mut config).map_err(|e| config_error_detail(&e))?;
         Estimator::configure_in(slot, &config)
             .map(|_| ())
             .map_err(|e| config_error_detail(&e))
