@@ -2,7 +2,7 @@
 //! one versioned, CRC-protected record that the host writes and the device validates before use.
 //!
 //! # Layout
-//! [`DeviceConfig::<K>::ENCODED_LEN`](DeviceConfig::ENCODED_LEN) = `263 + 140 K` bytes (1663 for
+//! [`DeviceConfig::<K>::ENCODED_LEN`](DeviceConfig::ENCODED_LEN) = `263 + 128 K` bytes (1543 for
 //! the default 10 groups), little-endian, `f32` as IEEE-754 bits:
 //!
 //! | offset | size | content |
@@ -13,11 +13,11 @@
 //! | 8 | 2 | `config_version` `u16` (the value reported in `Message::Version`) |
 //! | 10 | 201 | trajectory record ([`crate::contact`]'s byte encoding, its own version byte first) |
 //! | 211 | 4 + 4 + 4 | model: `body_weight_n`, `contact_weight`, `activation_max` |
-//! | 223 | 140 K | per group: `f_max_n`, direction x `c0..c3`, y, z, tibial point x `c0..c3`, y, z, prior `c0..c9` (35 `f32`) |
-//! | 223 + 140 K | 28 | limits: `flexion_min_rad`, `flexion_max_rad`, `force_max_n`, `moment_max_nm`, `jump_flexion_rad`, `jump_force_n`, `jump_moment_nm` (`f32`) |
-//! | 251 + 140 K | 2 + 2 | `max_iterations`, `warm_max_iterations` (`u16`) |
-//! | 255 + 140 K | 4 | `staleness_us` (`u32`) |
-//! | 259 + 140 K | 4 | CRC-32 ([`crate::wire::CRC`], CRC-32/ISO-HDLC) of bytes `0 .. 259 + 140 K` |
+//! | 223 | 128 K | per group: `f_max_n`, direction x `c0..c3`, y, z, tibial point x `c0..c3`, y, z, prior `c0..c6` (32 `f32`) |
+//! | 223 + 128 K | 28 | limits: `flexion_min_rad`, `flexion_max_rad`, `force_max_n`, `moment_max_nm`, `jump_flexion_rad`, `jump_force_n`, `jump_moment_nm` (`f32`) |
+//! | 251 + 128 K | 2 + 2 | `max_iterations`, `warm_max_iterations` (`u16`) |
+//! | 255 + 128 K | 4 | `staleness_us` (`u32`) |
+//! | 259 + 128 K | 4 | CRC-32 ([`crate::wire::CRC`], CRC-32/ISO-HDLC) of bytes `0 .. 259 + 128 K` |
 //!
 //! Version 2 added `activation_max` and the group-force prior ([`crate::reduced`]'s objective);
 //! a version-2 record with a zero prior and `activation_max = 1` is the version-1 model.
@@ -352,7 +352,7 @@ const fn group_count<const K: usize>() -> u16 {
 }
 
 impl<const K: usize> DeviceConfig<K> {
-    /// Bytes of the encoded configuration (`263 + 140 K`).
+    /// Bytes of the encoded configuration (`263 + 128 K`).
     pub const ENCODED_LEN: usize = {
         assert!(K >= 1 && K <= 64, "1 to 64 muscle groups");
         encoded_len(K)

@@ -32,7 +32,7 @@
 //!   (`host/examples/estimator_steps.rs`), of which ≈ 17 000 in the solver.
 //!
 //! # Size
-//! `size_of::<DefaultEstimator>()` = **3512 bytes** on every target (checked at compile time
+//! `size_of::<DefaultEstimator>()` = **3392 bytes** on every target (checked at compile time
 //! by [`DEFAULT_ESTIMATOR_BYTES`]); 1760 of them are the solver's workspace
 //! ([`crate::qp::KNEE_SOLVER_F32_BYTES`]). A step also puts the QP (≈ 0.8 kB) and the solver's
 //! setup scratch (≈ N² floats) on the stack.
@@ -359,7 +359,7 @@ impl DefaultEstimator {
 pub const DEFAULT_ESTIMATOR_BYTES: usize = core::mem::size_of::<DefaultEstimator>();
 
 const _: () = assert!(
-    DEFAULT_ESTIMATOR_BYTES == 3512,
+    DEFAULT_ESTIMATOR_BYTES == 3392,
     "DefaultEstimator changed size: update the docs"
 );
 

@@ -45,10 +45,13 @@
 //!
 //! ## The group-force prior
 //! ```text
-//! f̂_j = clamp(c_j · φ, 0, a_max f_max,j),   φ = [1, θ, θ², θ³, F/W, M/W]   (PRIOR_TERMS = 10)
+//! f̂_j = clamp(c_j · φ, 0, a_max f_max,j),   φ = [1, F/W, M/W]   (PRIOR_TERMS = 7)
 //! ```
 //! (`F/W` the sample's three force components in body weights, `M/W` its three moments in
-//! BW·m, tibia frame; [`prior_features`]; `θ` the clamped flexion the model is evaluated at).
+//! BW·m, tibia frame; [`prior_features`]). Flexion terms (θ, θ², θ³) were tried and left out:
+//! on JW og3 they fit the full model a little closer in-sample but extrapolate to unseen stance
+//! phases far worse (about 2 BW lateral), and their 120 B per configuration copy broke the
+//! device's RAM budget.
 //! Why: in the full model the biarticular groups (TFL/ITB above all, also the hamstrings,
 //! rectus femoris and gastrocnemii) carry force that the hip or the ankle needs, e.g. the hip
 //! abduction moment drives TFL, which loads the lateral compartment. A knee-only objective cannot
@@ -114,7 +117,7 @@ pub const BODY_WEIGHT_RANGE_N: (f32, f32) = (100.0, 5000.0);
 pub const F_MAX_LIMIT_N: f32 = 20_000.0;
 
 /// Number of terms of a group's force prior (the features of [`prior_features`]).
-pub const PRIOR_TERMS: usize = 10;
+pub const PRIOR_TERMS: usize = 7;
 
 /// Largest accepted `|c|` of a prior coefficient (N per feature unit): beyond it a fit is
 /// broken (gait2392 groups pool at most 4.5 kN, features are O(1)).
@@ -166,15 +169,13 @@ pub struct ReducedModel<const K: usize> {
     pub activation_max: f32,
 }
 
-/// The prior's features of a sample at the (clamped) flexion `theta_rad`:
-/// `[1, θ, θ², θ³, F_x/W, F_y/W, F_z/W, M_x/W, M_y/W, M_z/W]` (rad, BW, BW·m). The host fits
-/// with the same function, so device and fit see the same numbers.
-pub fn prior_features(theta_rad: f32, sample: &Sample, body_weight_n: f32) -> [f32; PRIOR_TERMS] {
+/// The prior's features of a sample: `[1, F_x/W, F_y/W, F_z/W, M_x/W, M_y/W, M_z/W]` (BW,
+/// BW·m). The host fits with the same function, so device and fit see the same numbers.
+pub fn prior_features(sample: &Sample, body_weight_n: f32) -> [f32; PRIOR_TERMS] {
     let inv_w = 1.0 / body_weight_n;
-    let t = theta_rad;
     let [fx, fy, fz] = sample.force_n.map(|v| v * inv_w);
     let [mx, my, mz] = sample.moment_nm.map(|v| v * inv_w);
-    [1.0, t, t * t, t * t * t, fx, fy, fz, mx, my, mz]
+    [1.0, fx, fy, fz, mx, my, mz]
 }
 
 /// Why a reduced model was rejected or could not be evaluated.
@@ -303,7 +304,7 @@ impl<const K: usize> ReducedModel<K> {
         }
         let theta = contact.flexion_rad;
         let inv_w = 1.0 / self.body_weight_n;
-        let features = prior_features(theta, sample, self.body_weight_n);
+        let features = prior_features(sample, self.body_weight_n);
         let mut f = [0.0f32; N];
         for (slot, group) in f.iter_mut().zip(&self.groups) {
             // `0 − a`, not `−a`: no prior gives +0, bit for bit the format-1 problem.

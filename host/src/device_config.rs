@@ -27,7 +27,7 @@
 //! f-max-n = 4530.0
 //! direction = { x = [...], y = [...], z = [...] }
 //! tibial-point-m = { x = [...], y = [...], z = [...] }
-//! prior-n = [0.0, ...]              # 10 group-force prior coefficients (genu_core::reduced)
+//! prior-n = [0.0, ...]              # 7 group-force prior coefficients (genu_core::reduced)
 //!
 //! [limits]
 //! flexion-min-rad = -0.5235988
@@ -425,7 +425,7 @@ mod tests {
         let mut config = stand_in::config(745.3);
         config.model.activation_max = 3.0;
         config.model.groups[8].prior_n[5] = -123.25;
-        config.model.groups[0].prior_n[9] = 0.1;
+        config.model.groups[0].prior_n[6] = 0.1;
         let bin = dir.path().join("device.cfg");
         let view = dir.path().join("device.toml");
         write(&bin, &config, None).unwrap();

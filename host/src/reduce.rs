@@ -48,12 +48,11 @@
 //!
 //! # Group-force prior ([`Reduction::fit_prior`])
 //! The device's objective pulls each group towards a prior `f̂_j = c_j · φ` (the features
-//! [`genu_core::reduced::prior_features`] of the sample: 1, θ…θ³, the knee load in BW and
-//! BW·m; why, in [`genu_core::reduced`]). The coefficients are the least-squares fit (SVD) of the
+//! [`genu_core::reduced::prior_features`] of the sample: 1 and the knee load in BW and BW·m;
+//! why, in [`genu_core::reduced`]). The coefficients are the least-squares fit (SVD) of the
 //! **full model's** group forces (the sum of the members' `muscle_forces_n` of the static
 //! optimisation) on the stance samples of the same trial, frame by frame; nothing is fitted to
-//! measured forces. [`PriorTerms::Load`] fits the constant and the six load terms (the flexion
-//! terms stay zero), [`PriorTerms::LoadFlexion`] all ten. The activation bound `a_max` becomes
+//! measured forces. [`PriorTerms::Load`] fits the constant and the six load terms. The activation bound `a_max` becomes
 //! the full model's largest group activation on the trial rounded up to an integer (the full
 //! static optimisation has no upper bound, so the reduced one must allow what it used). On JW
 //! og3 the fit and the comparison in `host/tests/reduced_vs_full.rs` use the same trial: the
@@ -514,8 +513,6 @@ pub enum PriorTerms {
     /// The constant and the six load components (BW, BW·m); `genu reduce`'s default: on JW og3
     /// it extrapolates best to frames it was not fitted on.
     Load,
-    /// As `Load`, plus θ, θ², θ³.
-    LoadFlexion,
 }
 
 impl PriorTerms {
@@ -523,17 +520,15 @@ impl PriorTerms {
     pub fn indices(self) -> &'static [usize] {
         match self {
             Self::None => &[],
-            Self::Load => &[0, 4, 5, 6, 7, 8, 9],
-            Self::LoadFlexion => &[0, 1, 2, 3, 4, 5, 6, 7, 8, 9],
+            Self::Load => &[0, 1, 2, 3, 4, 5, 6],
         }
     }
 
-    /// A short name for reports: `none`, `load` or `load-flexion`.
+    /// A short name for reports: `none` or `load`.
     pub fn label(self) -> &'static str {
         match self {
             Self::None => "none",
             Self::Load => "load",
-            Self::LoadFlexion => "load-flexion",
         }
     }
 }
@@ -574,7 +569,6 @@ fn prior_rows(
     groups: &[GroupFit],
     full: &ContactForces,
     stream: &[crate::stream::StreamSample],
-    trajectory: &Trajectory,
     body_weight_n: f32,
 ) -> Result<Vec<PriorRow>, ReduceError> {
     let members = groups
@@ -601,11 +595,7 @@ fn prior_rows(
         else {
             continue;
         };
-        let theta = trajectory
-            .evaluate(s.sample.flexion_rad)
-            .map_err(ReduceError::Trajectory)?
-            .flexion_rad;
-        let phi = prior_features(theta, &s.sample, body_weight_n).map(f64::from);
+        let phi = prior_features(&s.sample, body_weight_n).map(f64::from);
         let forces = members
             .iter()
             .map(|idx| idx.iter().map(|&k| sol.muscle_forces_n[k]).sum())
@@ -810,7 +800,6 @@ impl Reduction {
         &mut self,
         full: &ContactForces,
         stream: &[crate::stream::StreamSample],
-        trajectory: &Trajectory,
         body_weight_n: f32,
         terms: PriorTerms,
         fit_on: impl Fn(usize) -> bool,
@@ -819,13 +808,12 @@ impl Reduction {
             g.group.prior_n = [0.0; PRIOR_TERMS];
         }
         self.activation_max = 1.0;
-        let rows: Vec<PriorRow> =
-            prior_rows(&self.groups, full, stream, trajectory, body_weight_n)?
-                .into_iter()
-                .enumerate()
-                .filter(|(i, _)| fit_on(*i))
-                .map(|(_, r)| r)
-                .collect();
+        let rows: Vec<PriorRow> = prior_rows(&self.groups, full, stream, body_weight_n)?
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| fit_on(*i))
+            .map(|(_, r)| r)
+            .collect();
         let idx = terms.indices();
         if terms == PriorTerms::None {
             return Ok(PriorFit {

@@ -35,6 +35,17 @@ pub struct Agreement {
     pub pk2_error_n: f64,
 }
 
+impl std::fmt::Display for Agreement {
+    /// `RMSE 123.4 N = 0.189 BW, r² 0.912, pk1 +5.1 %, pk2 −3.0 %`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "RMSE {:.1} N = {:.3} BW, r² {:.3}, pk1 {:+.1} %, pk2 {:+.1} %",
+            self.rmse_n, self.rmse_bw, self.r2, self.pk1_error_pct, self.pk2_error_pct
+        )
+    }
+}
+
 /// Compares `predicted` with `measured` (both in N) for a subject of `mass_kg`.
 pub fn agreement(
     predicted: &StanceCurve,
@@ -86,6 +97,14 @@ pub struct CompartmentAgreement {
     pub lateral: Agreement,
     /// Medial + lateral.
     pub total: Agreement,
+}
+
+impl CompartmentAgreement {
+    /// The three agreements with their [`COMPARTMENTS`] names, in that order.
+    pub fn named(&self) -> [(&'static str, Agreement); 3] {
+        let [m, l, t] = COMPARTMENTS;
+        [(m, self.medial), (l, self.lateral), (t, self.total)]
+    }
 }
 
 /// The stance curves (0–100 % of `start_s..=end_s`) of a predicted series: at `time_s`, the

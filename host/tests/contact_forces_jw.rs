@@ -73,15 +73,8 @@ fn check(name: &str, run: &TrialRun, forces: &ContactForces, a: &CompartmentAgre
         forces.frames_solved(),
         forces.max_equilibrium_residual()
     );
-    for (c, x) in [
-        ("medial", a.medial),
-        ("lateral", a.lateral),
-        ("total", a.total),
-    ] {
-        eprintln!(
-            "{name} {c}: RMSE {:.1} N = {:.3} BW, r² {:.3}, pk1 {:+.1} %, pk2 {:+.1} %",
-            x.rmse_n, x.rmse_bw, x.r2, x.pk1_error_pct, x.pk2_error_pct
-        );
+    for (c, x) in a.named() {
+        eprintln!("{name} {c}: {x}");
     }
 }
 

@@ -18,10 +18,11 @@
 //!   the force sharing is the full model's.
 //! - **E** as B with the group-force prior fitted to the full model's group forces
 //!   (`genu reduce`'s default, `--prior load`: constant + knee load; activation bound from the
-//!   full model), the device objective `½Σ((f − f̂)/f_max)²`, the f32 estimator;
-//! - **F** as E with the flexion cubic in the prior too (`--prior load-flexion`).
+//!   full model), the device objective `½Σ((f − f̂)/f_max)²`, the f32 estimator. (Flexion
+//!   terms in the prior were tried: in-sample 0.048 / 0.109 BW, but about 2 BW lateral on
+//!   the quarter split, so the prior has none; see `genu_core::reduced`.)
 //!
-//! **E and F are fitted and evaluated on the same trial (JW has only og3): in-sample.** Two
+//! **E is fitted and evaluated on the same trial (JW has only og3): in-sample.** Two
 //! leave-out checks within og3 refit E's prior on part of the stance frames and compare on the
 //! others only: even frames → odd frames (interpolation), and first + third quarters → second +
 //! fourth (extrapolation to phases not seen).
@@ -217,15 +218,8 @@ fn vs_implant(
 }
 
 fn print_implant(name: &str, a: &CompartmentAgreement) {
-    for (c, x) in [
-        ("medial", a.medial),
-        ("lateral", a.lateral),
-        ("total", a.total),
-    ] {
-        eprintln!(
-            "{name} vs implant {c}: RMSE {:.1} N = {:.3} BW, r² {:.3}, pk1 {:+.1} %, pk2 {:+.1} %",
-            x.rmse_n, x.rmse_bw, x.r2, x.pk1_error_pct, x.pk2_error_pct
-        );
+    for (c, x) in a.named() {
+        eprintln!("{name} vs implant {c}: {x}");
     }
 }
 
@@ -282,13 +276,12 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     let with_prior = |terms: PriorTerms, fit_on: &dyn Fn(usize) -> bool| {
         let mut r = fit_b.clone();
         let p = r
-            .fit_prior(&full, &stream, &LCP, bw_device, terms, fit_on)
+            .fit_prior(&full, &stream, bw_device, terms, fit_on)
             .unwrap();
         (r, p)
     };
     let (fit_e, prior_e) = with_prior(PriorTerms::Load, &|_| true);
-    let (fit_f, prior_f) = with_prior(PriorTerms::LoadFlexion, &|_| true);
-    for p in [&prior_e, &prior_f] {
+    for p in [&prior_e] {
         eprintln!(
             "prior {} ({} frames, activation bound {}):",
             p.terms.label(),
@@ -318,10 +311,6 @@ fn reduced_against_full_and_implant_on_jw_og3() {
             full_group_forces(&run, &fit_b, &full, bw),
         ),
         ("E force pooling, load prior (in-sample)", series_e),
-        (
-            "F force pooling, load + flexion prior (in-sample)",
-            device(&run, &fit_f, bw).0,
-        ),
     ];
     let config_e = fit_e.config::<DEFAULT_GROUPS>(&LCP, bw_device).unwrap();
     let committed = genu_host::device_config::read::<DEFAULT_GROUPS>(
@@ -374,7 +363,7 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     // is 233 N, it reaches 2.8 f_max), 2 N in B, and it loads the lateral compartment. E's
     // prior carries that demand (and lifts the activation bound to 3): see the table printed
     // above for its numbers.
-    let [a, b, _c, d, e, _f] = results[..] else {
+    let [a, b, _c, d, e] = results[..] else {
         unreachable!()
     };
     // The reduced equations with the full model's group forces: 0.06 BW allows the cubic fits'

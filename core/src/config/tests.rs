@@ -23,8 +23,8 @@ fn reseal(bytes: &mut [u8; LEN]) {
 
 #[test]
 fn layout_matches_the_documented_table() {
-    assert_eq!(LEN, 1663);
-    assert_eq!(encoded_len(1), 403);
+    assert_eq!(LEN, 1543);
+    assert_eq!(encoded_len(1), 391);
     let mut config = stand_in::config(700.0);
     config.config_version = 0x1234;
     let mut out = [0xAAu8; LEN + 2];
@@ -40,17 +40,17 @@ fn layout_matches_the_documented_table() {
     assert_eq!(out[10..211], record);
     assert_eq!(out[211..215], 700.0f32.to_le_bytes());
     assert_eq!(out[219..223], 1.0f32.to_le_bytes());
-    // Group 1 (rectus femoris) starts at 223 + 140 with its strength, its prior 25 floats on.
-    assert_eq!(out[363..367], 1169.0f32.to_le_bytes());
-    config.model.groups[1].prior_n[9] = -12.5;
+    // Group 1 (rectus femoris) starts at 223 + 128 with its strength, its prior 25 floats on.
+    assert_eq!(out[351..355], 1169.0f32.to_le_bytes());
+    config.model.groups[1].prior_n[6] = -12.5;
     config.to_bytes(&mut out).unwrap();
-    assert_eq!(out[363 + 100 + 36..363 + 140], (-12.5f32).to_le_bytes());
-    // Limits at 223 + 1400: flexion_min_rad first, then at +28 the iteration caps.
-    assert_eq!(out[1623..1627], config.limits.flexion_min_rad.to_le_bytes());
-    assert_eq!(out[1651..1653], 100u16.to_le_bytes());
-    assert_eq!(out[1655..1659], 10_000u32.to_le_bytes());
-    let crc = CRC.checksum(&out[..1659]);
-    assert_eq!(out[1659..1663], crc.to_le_bytes());
+    assert_eq!(out[351 + 100 + 24..351 + 128], (-12.5f32).to_le_bytes());
+    // Limits at 223 + 1280: flexion_min_rad first, then at +28 the iteration caps.
+    assert_eq!(out[1503..1507], config.limits.flexion_min_rad.to_le_bytes());
+    assert_eq!(out[1531..1533], 100u16.to_le_bytes());
+    assert_eq!(out[1535..1539], 10_000u32.to_le_bytes());
+    let crc = CRC.checksum(&out[..1539]);
+    assert_eq!(out[1539..1543], crc.to_le_bytes());
     assert_eq!(out[LEN..], [0xAA; 2]);
 }
 

@@ -303,11 +303,8 @@ fn prior_sets_the_linear_term_and_is_clamped() {
         force_n: [70.0, -1400.0, 35.0],
         moment_nm: [14.0, 7.0, -21.0],
     };
-    let phi = prior_features(0.5, &sample, 700.0);
-    assert_eq!(
-        phi,
-        [1.0, 0.5, 0.25, 0.125, 0.1, -2.0, 0.05, 0.02, 0.01, -0.03]
-    );
+    let phi = prior_features(&sample, 700.0);
+    assert_eq!(phi, [1.0, 0.1, -2.0, 0.05, 0.02, 0.01, -0.03]);
     let mut m = stand_in::model(700.0);
     let contact = LCP.evaluate(sample.flexion_rad).unwrap();
     // No prior: f = +0 bit for bit, upper bounds 1 (the format-1 problem).
@@ -317,7 +314,7 @@ fn prior_sets_the_linear_term_and_is_clamped() {
     m.activation_max = 3.0;
     // TFL (f_max 233 N): 100 N + 50 N per BW of −F_y → 200 N, a = 200/233.
     m.groups[8].prior_n[0] = 100.0;
-    m.groups[8].prior_n[5] = -50.0;
+    m.groups[8].prior_n[2] = -50.0;
     // Vasti: negative prior → clamped to 0; rectus femoris: beyond a_max → a_max.
     m.groups[0].prior_n[0] = -10.0;
     m.groups[1].prior_n[1] = 1e5;

@@ -58,7 +58,7 @@ pub struct ReduceArgs {
     #[arg(long, value_enum, default_value_t = Pooling::Force)]
     weighting: Pooling,
     /// The group-force prior of the device objective, fitted to the full model's group forces
-    /// on the trial: the constant and the knee load (default), also the flexion cubic, or none
+    /// on the trial: the constant and the knee load (default), or none
     /// (the objective ½Σ(f/f_max)², activations ≤ 1).
     #[arg(long, value_enum, default_value_t = Prior::Load)]
     prior: Prior,
@@ -83,8 +83,6 @@ enum Prior {
     None,
     /// Constant and the six knee-load components.
     Load,
-    /// As `load`, plus θ, θ², θ³.
-    LoadFlexion,
 }
 
 impl Prior {
@@ -92,7 +90,6 @@ impl Prior {
         match self {
             Self::None => PriorTerms::None,
             Self::Load => PriorTerms::Load,
-            Self::LoadFlexion => PriorTerms::LoadFlexion,
         }
     }
 }
@@ -168,14 +165,7 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
     let prior = match &full {
         Some((full, stream)) if args.prior != Prior::None => Some(
             reduction
-                .fit_prior(
-                    full,
-                    stream,
-                    &trajectory,
-                    body_weight_n,
-                    args.prior.terms(),
-                    |_| true,
-                )
+                .fit_prior(full, stream, body_weight_n, args.prior.terms(), |_| true)
                 .with_context(|| format!("{}: group-force prior", trial_path.display()))?,
         ),
         _ => None,
