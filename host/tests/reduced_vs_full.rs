@@ -2,7 +2,7 @@
 //! The device's reduced model against the full gait2392 model on JW og3 stance (LCP knee), and
 //! both against the instrumented implant (which judges, nothing is tuned to it).
 //!
-//! The full model is the static optimisation of [`contact_forces`]; the reduced one is the f32
+//! The full model is the static optimisation of [`contact::run`]; the reduced one is the f32
 //! estimator (`genu_core::estimator`, as on the device) on the fitted configuration, stepping
 //! the stance samples of the same run's inverse-dynamics stream. Variants (all fitted without
 //! the implant):
@@ -32,13 +32,13 @@
 
 use genu_core::contact::LCP;
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
-use genu_host::forces::contact::{ContactForces, contact_forces};
-use genu_host::forces::{InverseDynamicsOptions, TrialRun, run_trial};
+use genu_host::forces::contact::{self, ContactForces, ForcesRun};
+use genu_host::forces::{InverseDynamicsOptions, TrialRun};
 use genu_host::implant::{body_weight_n, read_implant_csv};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
 use genu_host::qp_reference::solve_reference;
-use genu_host::reduce::{self, Leg, PriorTerms, Reduction, Weighting};
+use genu_host::reduce::{self, PriorTerms, Reduction, Weighting};
 use genu_host::static_opt::StaticOptConfig;
 use genu_host::validate::{CompartmentAgreement, compartments, implant_curves, stance_curves};
 
@@ -230,15 +230,18 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     let osim = genu_host::data_or_skip!("gait2392/gait2392_thelen2003muscle.osim");
     let options = InverseDynamicsOptions::jw();
     let bw = body_weight_n(options.body_mass_kg);
-    let run = run_trial(&c3d, KneeModel::ContactPoints(LCP), &options, |_| {}).unwrap();
     let model = genu_host::osim::read(&osim).unwrap();
-    let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right).unwrap();
-    let full = contact_forces(
-        &run,
-        &leg.muscles,
+    let ForcesRun {
+        trial: run,
+        leg,
+        contact: full,
+    } = contact::run(
+        &c3d,
+        KneeModel::ContactPoints(LCP),
+        &model,
         &options,
         StaticOptConfig::default(),
-        |_| {},
+        |_, _| {},
     )
     .unwrap();
     assert_eq!(full.frames_solved(), full.frames.len());

@@ -59,7 +59,6 @@ use crate::msk::reference::SegmentKind;
 use crate::msk::segment::Q;
 use crate::msk::segment_inertia::dumas2007;
 use crate::msk::{MskError, inertia};
-use crate::muscle::MuscleError;
 use crate::muscle::{MuscleSet, SEGMENTS};
 use crate::reduce::Leg;
 use crate::stance::Stance;
@@ -413,8 +412,9 @@ pub fn contact_forces(
 pub struct ForcesRun {
     /// Kinematics and inverse dynamics.
     pub trial: TrialRun,
-    /// The units that could not be built and were left out (each names the muscle and why).
-    pub skipped_muscles: Vec<MuscleError>,
+    /// The leg's muscles on the subject's segments; `leg.skipped` are the units that could not
+    /// be built and were left out (each names the muscle and why).
+    pub leg: Leg,
     /// The contact forces of every stance frame.
     pub contact: ContactForces,
 }
@@ -443,7 +443,7 @@ pub fn run(
     })?;
     Ok(ForcesRun {
         trial,
-        skipped_muscles: leg.skipped,
+        leg,
         contact,
     })
 }

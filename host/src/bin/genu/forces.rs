@@ -136,7 +136,7 @@ pub fn run_pipeline(
     })
     .with_context(|| format!("{name} knee"))?;
     bar.finish_and_clear();
-    for m in &run.skipped_muscles {
+    for m in &run.leg.skipped {
         eprintln!("warning: {name}: left out of the model: {m}");
     }
     for f in &run.contact.frames {
@@ -269,7 +269,7 @@ pub fn contact_summary(run: &ForcesRun, mass_kg: f64) -> serde_json::Value {
         "max_equilibrium_residual": c.max_equilibrium_residual(),
         "peaks": peaks,
         "muscles": c.muscles.len(),
-        "skipped_muscles": run.skipped_muscles.iter().map(ToString::to_string).collect::<Vec<_>>(),
+        "skipped_muscles": run.leg.skipped.iter().map(ToString::to_string).collect::<Vec<_>>(),
         "failed_frames": c.frames.iter().filter_map(|f| f.outcome.as_ref().err().map(|e| serde_json::json!({"frame": f.frame, "status": e.status(), "error": e.to_string()}))).collect::<Vec<_>>(),
     })
 }

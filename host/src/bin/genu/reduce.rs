@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use genu_core::contact::{LCP, Trajectory};
 use genu_core::estimator::DEFAULT_GROUPS;
-use genu_host::forces::contact::contact_forces;
-use genu_host::forces::{InverseDynamicsOptions, run_trial};
+use genu_host::forces::InverseDynamicsOptions;
+use genu_host::forces::contact::{self, ForcesRun};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
 use genu_host::reduce::{
@@ -131,15 +131,17 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
             ..InverseDynamicsOptions::jw()
         };
         let knee = KneeModel::ContactPoints(trajectory);
-        let run = run_trial(&trial_path, knee, &options, |_| {})?;
-        let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right)
-            .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
-        let full = contact_forces(
-            &run,
-            &leg.muscles,
+        let ForcesRun {
+            trial: run,
+            leg,
+            contact: full,
+        } = contact::run(
+            &trial_path,
+            knee,
+            &model,
             &options,
             StaticOptConfig::default(),
-            |_| {},
+            |_, _| {},
         )?;
         let weighting = match args.weighting {
             Pooling::MaxIsometricForce => Weighting::MaxIsometricForce,
