@@ -28,8 +28,10 @@
 //!   moment −60..+100 N·m (test `worst_case_iterations_over_a_grid`): 3750 of 3750 points solve;
 //!   at most **10 iterations cold** and **7 warm** (sweeping flexion in 1° steps), cap 100.
 //! - One stride of the synthetic gait at 1 kHz (`genu bench-qp`, `host/benches/estimator.rs`):
-//!   at most 3 iterations warm, 4 cold; ≈ 19 000 x86-64 instructions per step under callgrind
-//!   (`host/examples/estimator_steps.rs`), of which ≈ 17 000 in the solver.
+//!   at most 3 iterations warm, 4 cold (x86-64 instructions per step under callgrind:
+//!   `host/examples/estimator_steps.rs`).
+//! - JW og3 on the emulated Cortex-M4F (`.ci/run`): 291 samples, at most 5 iterations, 9 836
+//!   instructions per step on average and 18 080 at worst (target 20 000; see [`crate::qp`]).
 //!
 //! # Size
 //! `size_of::<DefaultEstimator>()` = **3392 bytes** on every target (checked at compile time

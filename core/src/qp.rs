@@ -27,6 +27,8 @@
 //!    block of the LDLᵀ factor is diagonal (no solve), and only the rows are factorised
 //!    against them (a dependent equality then sends the solve to its cold attempt). On the
 //!    og3 stream under QEMU this cut the mean step from ≈ 16 200 to ≈ 13 800 instructions.
+//!    The factor keeps that diagonal block's length, and its solves, appends and downdates
+//!    skip the block's zero rows.
 //! 3. **Iterate** on the dual, `min ½ yᵀ G y + dᵀ y` over W with `G = U_W U_Wᵀ`:
 //!    - solve `G_WW y* = −d_W` with the LDLᵀ factor of `G_WW`;
 //!    - if some inequality multiplier of `y*` has the wrong sign, step from y towards y* until
@@ -50,6 +52,16 @@
 //!   opt-level 3, 2, "s" and "z". Divisions only where unavoidable: N in the Cholesky factor,
 //!   one per LDLᵀ append and per downdated column, one per candidate step length; the solves
 //!   multiply by stored reciprocals.
+//!
+//! # Cost on the device
+//! Profiled per instruction under QEMU (`-singlestep -d exec`, addresses mapped to source
+//! lines) on the og3 stream, then cut where the instructions went, with the same results bit
+//! for bit: bound Gram entries and bound rows of `u` are one product with a diagonal H (no span
+//! walked), whole rows are fixed-length loops, finiteness is one multiply-add per entry
+//! (`real::all_finite`), the most violated side is found by direct loops over the side
+//! arrays, and the factor skips its diagonal block. The estimator step went from 12 757 mean /
+//! 24 600 worst to **9 836 / 18 080** Cortex-M4 instructions (target 20 000): about 9 500 of
+//! fixed cost (the QP's construction ≈ 2 200 of it) plus 1 700–2 700 per working-set change.
 //!
 //! # Accuracy contract of `Solved`
 //! Inactive sides hold to `primal_tol` (absolute); held sides hold by construction up to

@@ -3,8 +3,10 @@
 //! Rows are appended in working-set order (one forward solve, O(n²)) and removed with a
 //! positive rank-one update of the trailing block (O(n²)), so the factor is never rebuilt
 //! between iterations. Invariants: `n ≤ N`; `L` is unit lower triangular (its diagonal and
-//! upper part are not stored or read); every `D[i] > 0` and `Dinv[i] = 1 / D[i]`. Only entries
-//! of rows `< n` written since the last `clear` are ever read, so no state leaks between solves.
+//! upper part are not stored or read); every `D[i] > 0` and `Dinv[i] = 1 / D[i]`; the first
+//! `p ≤ n` rows are orthogonal to each other (their strictly lower part is zero: a diagonal
+//! block, which the solves and the append skip). Only entries of rows `< n` written since the
+//! last `clear` are ever read, so no state leaks between solves.
 
 // Triangular loops index several arrays at once and read like the maths; every bound is at
 // most N (lengths are clamped), so each index is provably in range and the optimiser drops the
@@ -24,6 +26,8 @@ pub(crate) struct Ldl<T, const N: usize> {
     Dinv: [T; N],
     /// Number of rows in the factor.
     n: u16,
+    /// Length of the leading diagonal block (`p ≤ n`).
+    p: u16,
 }
 
 impl<T: Real, const N: usize> Ldl<T, N> {
@@ -34,6 +38,7 @@ impl<T: Real, const N: usize> Ldl<T, N> {
             D: [T::ONE; N],
             Dinv: [T::ONE; N],
             n: 0,
+            p: 0,
         }
     }
 
@@ -42,9 +47,15 @@ impl<T: Real, const N: usize> Ldl<T, N> {
         usize::from(self.n).min(N)
     }
 
+    /// Length of the leading diagonal block, clamped like [`len`](Self::len).
+    fn prefix(&self) -> usize {
+        usize::from(self.p).min(self.len())
+    }
+
     /// Empties the factor.
     pub(crate) fn clear(&mut self) {
         self.n = 0;
+        self.p = 0;
     }
 
     /// For a candidate row with Gram column `g` (against the current rows, first `n` entries)
@@ -53,19 +64,21 @@ impl<T: Real, const N: usize> Ldl<T, N> {
     /// with `Lᵀ⁻¹ l` its coefficients.
     pub(crate) fn candidate(&self, g: &[T; N], diag: T) -> ([T; N], T) {
         let n = self.len();
-        let mut z = [T::ZERO; N];
+        // In place: `l` holds `z = L⁻¹ g` after the forward pass, then `D⁻¹ z`.
+        let mut l = *g;
+        // Rows of the diagonal block have no strictly lower part: `z_i = g_i` there.
+        for i in self.prefix()..n {
+            let mut s = l[i];
+            for j in 0..i {
+                s -= self.L[i][j] * l[j];
+            }
+            l[i] = s;
+        }
         let mut delta = diag;
         for i in 0..n {
-            let mut s = g[i];
-            for j in 0..i {
-                s -= self.L[i][j] * z[j];
-            }
-            z[i] = s;
-        }
-        let mut l = [T::ZERO; N];
-        for i in 0..n {
-            l[i] = z[i] * self.Dinv[i];
-            delta -= z[i] * l[i];
+            let z = l[i];
+            l[i] = z * self.Dinv[i];
+            delta -= z * l[i];
         }
         (l, delta)
     }
@@ -87,12 +100,28 @@ impl<T: Real, const N: usize> Ldl<T, N> {
         true
     }
 
+    /// Appends a row orthogonal to every current one (zero Gram column, so its factor row is
+    /// zero and its pivot its squared norm `d`) and extends the diagonal block while nothing
+    /// else was appended before it; `false` if full or `d` is not positive.
+    pub(crate) fn push_orthogonal(&mut self, d: T) -> bool {
+        let at_prefix = self.prefix() == self.len();
+        if !self.push(&[T::ZERO; N], d) {
+            return false;
+        }
+        if at_prefix {
+            self.p += 1;
+        }
+        true
+    }
+
     /// Solves `Lᵀ x = b` in place (first `n` entries).
     pub(crate) fn solve_lt(&self, b: &mut [T; N]) {
         let n = self.len();
+        let p = self.prefix();
         for i in (0..n).rev() {
             let mut s = b[i];
-            for r in i + 1..n {
+            // Rows of the diagonal block have zeros below their diagonal.
+            for r in p.max(i + 1)..n {
                 s -= self.L[r][i] * b[r];
             }
             b[i] = s;
@@ -102,7 +131,7 @@ impl<T: Real, const N: usize> Ldl<T, N> {
     /// Solves `L D Lᵀ x = b` in place (first `n` entries).
     pub(crate) fn solve(&self, b: &mut [T; N]) {
         let n = self.len();
-        for i in 0..n {
+        for i in self.prefix()..n {
             let mut s = b[i];
             for j in 0..i {
                 s -= self.L[i][j] * b[j];
@@ -125,26 +154,40 @@ impl<T: Real, const N: usize> Ldl<T, N> {
         if k >= n {
             return;
         }
+        // Rows of the diagonal block have zero L rows, so they are neither copied nor updated:
+        // their column-k entries are zero and each of their update steps would change nothing
+        // (only the running `alpha` by rounding: d·α/d).
+        let p = self.prefix();
+        let dense = p.max(k + 1);
         // Column k below the diagonal, indexed by the rows' positions after the shift.
         let mut w = [T::ZERO; N];
-        for r in k + 1..n {
+        for r in dense..n {
             w[r - 1] = self.L[r][k];
         }
         let mut alpha = self.D[k];
         // Shift rows k+1.. up by one and drop column k.
         for r in k + 1..n {
+            self.D[r - 1] = self.D[r];
+            self.Dinv[r - 1] = self.Dinv[r];
+        }
+        for r in dense..n {
             for c in 0..k {
                 self.L[r - 1][c] = self.L[r][c];
             }
             for c in k + 1..r {
                 self.L[r - 1][c - 1] = self.L[r][c];
             }
-            self.D[r - 1] = self.D[r];
-            self.Dinv[r - 1] = self.Dinv[r];
         }
         let n = n - 1;
         self.n = self.n.saturating_sub(1);
-        for j in k..n {
+        // Deleting a row and column of the diagonal block leaves a diagonal block.
+        let p = if k < p {
+            self.p -= 1;
+            p - 1
+        } else {
+            p
+        };
+        for j in p.max(k)..n {
             let p = w[j];
             let d_old = self.D[j];
             let d_new = d_old + alpha * p * p;

@@ -11,6 +11,7 @@
 // checks (no panic path in the thumbv7em build).
 #![allow(clippy::needless_range_loop)]
 
+use super::real::all_finite;
 use super::{Problem, Real, Status};
 
 /// A constraint: simple bound on `x_i` or general row `i`.
@@ -118,7 +119,7 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
                 }
                 urow[c] = s;
             }
-            *ax0 = dot(arow, &self.x0, 0);
+            *ax0 = dot(arow, &self.x0);
         }
         self.check_finite()
     }
@@ -149,22 +150,24 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
             for c in 0..N {
                 urow[c] = arow[c] * self.Rinv[c][c];
             }
-            *ax0 = dot(arow, &self.x0, 0);
+            *ax0 = dot(arow, &self.x0);
         }
         self.check_finite()
     }
 
     fn check_finite(&self) -> Result<(), Status> {
-        let finite = |s: &[T]| s.iter().all(|v| v.is_finite());
         let rinv_finite = if self.diagonal {
             self.Rinv
                 .iter()
                 .enumerate()
                 .all(|(i, r)| r.get(i).is_some_and(|v| v.is_finite()))
         } else {
-            self.Rinv.iter().all(|r| finite(r))
+            self.Rinv.iter().all(|r| all_finite(r))
         };
-        if rinv_finite && self.U.iter().all(|r| finite(r)) && finite(&self.x0) && finite(&self.Ax0)
+        if rinv_finite
+            && self.U.iter().all(|r| all_finite(r))
+            && all_finite(&self.x0)
+            && all_finite(&self.Ax0)
         {
             Ok(())
         } else {
@@ -192,18 +195,59 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
         }
     }
 
-    /// Gram entry `U_a · U_b`.
+    /// Gram entry `U_a · U_b`. With a diagonal R⁻¹ the bound cases are one product or an
+    /// exact zero (the one-term spans of the general path, without walking them).
     pub(crate) fn gram(&self, a: Cref, b: Cref) -> T {
+        if self.diagonal {
+            match (a, b) {
+                (Cref::Bound(i), Cref::Bound(j)) => {
+                    return if i == j { self.bound_norm2(i) } else { T::ZERO };
+                }
+                (Cref::Bound(i), Cref::Row(r)) | (Cref::Row(r), Cref::Bound(i)) => {
+                    let (i, r) = (usize::from(i), usize::from(r));
+                    return match (self.Rinv.get(i).and_then(|v| v.get(i)), self.U.get(r)) {
+                        (Some(&d), Some(u)) => u.get(i).map_or(T::ZERO, |&ui| d * ui),
+                        _ => T::ZERO,
+                    };
+                }
+                (Cref::Row(_), Cref::Row(_)) => {}
+            }
+        }
+        if let (Cref::Row(r), Cref::Row(q)) = (a, b)
+            && let (Some(ur), Some(uq)) = (self.U.get(usize::from(r)), self.U.get(usize::from(q)))
+        {
+            return dot(ur, uq);
+        }
         let (ra, sa, ea) = self.row(a);
         let (rb, sb, eb) = self.row(b);
         dot_span(ra, rb, sa.max(sb), ea.min(eb))
     }
 
-    /// `u -= y · U_c`.
+    /// `u -= y · U_c`. A general row is a whole-length loop (no span to walk); a bound with a
+    /// diagonal R⁻¹ is its one entry.
     pub(crate) fn sub_scaled(&self, u: &mut [T; N], y: T, c: Cref) {
-        let (r, start, end) = self.row(c);
-        for (ui, &ri) in u.iter_mut().zip(r).take(end).skip(start) {
-            *ui -= y * ri;
+        match c {
+            Cref::Row(i) => {
+                if let Some(r) = self.U.get(usize::from(i)) {
+                    for (ui, &ri) in u.iter_mut().zip(r) {
+                        *ui -= y * ri;
+                    }
+                }
+            }
+            Cref::Bound(i) if self.diagonal => {
+                let i = usize::from(i);
+                if let (Some(ui), Some(&d)) =
+                    (u.get_mut(i), self.Rinv.get(i).and_then(|r| r.get(i)))
+                {
+                    *ui -= y * d;
+                }
+            }
+            Cref::Bound(_) => {
+                let (r, start, end) = self.row(c);
+                for (ui, &ri) in u.iter_mut().zip(r).take(end).skip(start) {
+                    *ui -= y * ri;
+                }
+            }
         }
     }
 
@@ -211,8 +255,13 @@ impl<T: Real, const N: usize, const M: usize> Ldp<T, N, M> {
     pub(crate) fn primal(&self, u: &[T; N]) -> [T; N] {
         let mut x = self.x0;
         for (i, (xi, row)) in x.iter_mut().zip(&self.Rinv).enumerate() {
-            let end = if self.diagonal { i + 1 } else { N };
-            *xi += dot_span(row, u, i, end);
+            if self.diagonal {
+                if let (Some(&d), Some(&ui)) = (row.get(i), u.get(i)) {
+                    *xi += d * ui;
+                }
+            } else {
+                *xi += dot_span(row, u, i, N);
+            }
         }
         x
     }
@@ -255,18 +304,22 @@ fn dot_span<T: Real>(a: &[T], b: &[T], start: usize, end: usize) -> T {
         .fold(T::ZERO, |s, (&x, &y)| s + x * y)
 }
 
-/// `Σ_{k ≥ start} a_k b_k`.
-pub(crate) fn dot<T: Real>(a: &[T], b: &[T], start: usize) -> T {
-    a.iter()
-        .zip(b)
-        .skip(start)
-        .fold(T::ZERO, |s, (&x, &y)| s + x * y)
+/// `a · b` of whole rows: a fixed-length loop, which unrolls (no span to walk).
+pub(crate) fn dot<T: Real, const N: usize>(a: &[T; N], b: &[T; N]) -> T {
+    let mut s = T::ZERO;
+    for k in 0..N {
+        s += a[k] * b[k];
+    }
+    s
 }
 
 /// Whether every entry above the diagonal is zero (the solver reads only the upper triangle).
 #[allow(clippy::float_cmp)] // exact zeros are what makes the shortcut exact
+/// H is finite here (the solver checks first), so the sum of magnitudes is zero exactly when
+/// every term is: one add per entry, no branch.
 fn is_diagonal<T: Real, const N: usize>(H: &[[T; N]; N]) -> bool {
-    H.iter()
-        .enumerate()
-        .all(|(i, row)| row.iter().skip(i + 1).all(|&h| h == T::ZERO))
+    let off: T = H.iter().enumerate().fold(T::ZERO, |acc, (i, row)| {
+        row.iter().skip(i + 1).fold(acc, |a, &h| a + h.abs())
+    });
+    off == T::ZERO
 }

@@ -1,6 +1,7 @@
 //! The QP data ([`Problem`]) and the working-set description ([`ActiveSet`]).
 
 use super::Real;
+use super::real::all_finite;
 
 /// A dense QP with `N` variables and `M` general rows:
 ///
@@ -114,14 +115,13 @@ impl<T: Real, const N: usize, const M: usize> Problem<T, N, M> {
 
     /// Whether every entry of every array is finite (the solver's first check).
     pub fn is_finite(&self) -> bool {
-        let all = |s: &[T]| s.iter().all(|v| v.is_finite());
-        self.H.iter().all(|r| all(r))
-            && all(&self.f)
-            && self.A.iter().all(|r| all(r))
-            && all(&self.b_lower)
-            && all(&self.b_upper)
-            && all(&self.x_lower)
-            && all(&self.x_upper)
+        self.H.iter().all(|r| all_finite(r))
+            && all_finite(&self.f)
+            && self.A.iter().all(|r| all_finite(r))
+            && all_finite(&self.b_lower)
+            && all_finite(&self.b_upper)
+            && all_finite(&self.x_lower)
+            && all_finite(&self.x_upper)
     }
 }
 

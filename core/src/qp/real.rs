@@ -52,6 +52,21 @@ pub trait Real:
     fn from_f64(value: f64) -> Self;
 }
 
+/// Whether every entry of `s` is finite, as one multiply-add per entry: `v · 0` is ±0 for a
+/// finite `v` and NaN for NaN or ±∞, and NaN survives the sum (no fast-math: the compiler may
+/// not fold `v · 0`). About half the instructions of a per-entry exponent test on the
+/// Cortex-M4F, where it is the set-up's largest cost after the problem's own arithmetic.
+pub(crate) fn all_finite<T: Real, const L: usize>(s: &[T; L]) -> bool {
+    // Fixed length: the loop unrolls to a load and a multiply-add per entry.
+    let mut acc = T::ZERO;
+    for &v in s {
+        acc += v * T::ZERO;
+    }
+    #[allow(clippy::float_cmp)] // exact: the sum is ±0 or NaN
+    let finite = acc == T::ZERO;
+    finite
+}
+
 impl Real for f32 {
     const ZERO: Self = 0.0;
     const ONE: Self = 1.0;

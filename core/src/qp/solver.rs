@@ -9,6 +9,7 @@
 
 use super::ldl::Ldl;
 use super::ldp::{Cref, Ldp, dot};
+use super::real::all_finite;
 use super::{ActiveSet, Problem, Real, Settings, SettingsError, Side, Solution, Start, Status};
 
 /// A working-set entry: which constraint, held at which side.
@@ -190,7 +191,7 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
                 }
                 let Cref::Bound(ix) = c else { continue };
                 let d = self.ldp.bound_norm2(ix);
-                if !self.push_factored(Entry { c, side }, &[T::ZERO; N], d, d, T::ZERO) {
+                if !self.push_factored(Entry { c, side }, None, d, d, T::ZERO) {
                     return (Halt::WarmSetSingular, 0);
                 }
             }
@@ -238,7 +239,7 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
                 self.ldp.sub_scaled(&mut u, y, e.c);
             }
             self.x = self.ldp.primal(&u);
-            if !self.x.iter().all(|v| v.is_finite()) {
+            if !all_finite(&self.x) {
                 return (Halt::Done(Status::NumericalError), iterations);
             }
             let Some(entry) = self.most_violated(p) else {
@@ -315,14 +316,22 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
     fn push_independent(&mut self, entry: Entry) -> bool {
         let (g, diag) = self.gram_column(entry.c);
         let (l, delta) = self.ldl.candidate(&g, diag);
-        self.push_factored(entry, &l, delta, diag, T::ZERO)
+        self.push_factored(entry, Some(&l), delta, diag, T::ZERO)
     }
 
-    /// Appends a row whose candidate factor row is `l`, pivot `delta`, if the pivot passes.
-    fn push_factored(&mut self, entry: Entry, l: &[T; N], delta: T, diag: T, y: T) -> bool {
+    /// Appends a row whose candidate factor row is `l` (`None`: orthogonal to the working
+    /// set, a zero row), pivot `delta`, if the pivot passes.
+    fn push_factored(&mut self, entry: Entry, l: Option<&[T; N]>, delta: T, diag: T, y: T) -> bool {
         let n = self.ldl.len();
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as dependent
-        if !(delta > self.settings.pivot_tol * diag) || !self.ldl.push(l, delta) {
+        if !(delta > self.settings.pivot_tol * diag) {
+            return false;
+        }
+        let pushed = match l {
+            Some(l) => self.ldl.push(l, delta),
+            None => self.ldl.push_orthogonal(delta),
+        };
+        if !pushed {
             return false;
         }
         if let (Some(w), Some(g), Some(yk)) =
@@ -350,7 +359,7 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
         for _ in 0..=N {
             let (g, diag) = self.gram_column(entry.c);
             let (l, delta) = self.ldl.candidate(&g, diag);
-            if self.push_factored(entry, &l, delta, diag, y_new) {
+            if self.push_factored(entry, Some(&l), delta, diag, y_new) {
                 return Ok(());
             }
             let mut coef = l;
@@ -467,23 +476,38 @@ impl<T: Real, const N: usize, const M: usize> Solver<T, N, M> {
         })
     }
 
-    /// The inactive constraint side violated most (by more than `primal_tol`) at `x`.
+    /// The inactive constraint side violated most (by more than `primal_tol`) at `x`; ties go
+    /// to the first in the order bounds, rows and, within one, upper before lower.
     fn most_violated(&self, p: &Problem<T, N, M>) -> Option<Entry> {
         let mut best: Option<Entry> = None;
         let mut worst = self.settings.primal_tol;
-        let bounds = (0..N).map(bound);
-        let rows = (0..M).map(row);
-        for c in bounds.chain(rows) {
-            if self.side_of(c) != Side::Inactive {
-                continue;
+        // Direct loops over the side arrays: this runs once per iteration on every constraint.
+        let mut consider = |c: Cref, v: T, lo: T, hi: T| {
+            if v - hi > worst && hi < T::UNBOUNDED {
+                worst = v - hi;
+                best = Some(Entry {
+                    c,
+                    side: Side::Upper,
+                });
             }
-            let (lo, hi) = sides_of(p, c);
-            let v = value(p, c, &self.x);
-            for (side, excess) in [(Side::Upper, v - hi), (Side::Lower, lo - v)] {
-                if excess > worst && has_side(p, c, side) {
-                    worst = excess;
-                    best = Some(Entry { c, side });
-                }
+            if lo - v > worst && lo > -T::UNBOUNDED {
+                worst = lo - v;
+                best = Some(Entry {
+                    c,
+                    side: Side::Lower,
+                });
+            }
+        };
+        let bounds = self.x.iter().zip(&p.x_lower).zip(&p.x_upper);
+        for (i, ((&v, &lo), &hi)) in bounds.enumerate() {
+            if self.sides.bounds.get(i) == Some(&Side::Inactive) {
+                consider(bound(i), v, lo, hi);
+            }
+        }
+        let rows = p.A.iter().zip(&p.b_lower).zip(&p.b_upper);
+        for (i, ((a, &lo), &hi)) in rows.enumerate() {
+            if self.sides.rows.get(i) == Some(&Side::Inactive) {
+                consider(row(i), dot(a, &self.x), lo, hi);
             }
         }
         best
@@ -568,6 +592,6 @@ fn has_side<T: Real, const N: usize, const M: usize>(
 fn value<T: Real, const N: usize, const M: usize>(p: &Problem<T, N, M>, c: Cref, x: &[T; N]) -> T {
     match c {
         Cref::Bound(i) => x.get(usize::from(i)).copied().unwrap_or(T::ZERO),
-        Cref::Row(i) => p.A.get(usize::from(i)).map_or(T::ZERO, |a| dot(a, x, 0)),
+        Cref::Row(i) => p.A.get(usize::from(i)).map_or(T::ZERO, |a| dot(a, x)),
     }
 }

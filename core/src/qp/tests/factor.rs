@@ -48,23 +48,37 @@ fn append(ldl: &mut Ldl<f64, N>, rows: &[Vec<f64>], new: &[f64]) {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
-    /// Append k random rows, remove random positions one by one: after every step the factor
-    /// inverts the Gram matrix of the rows it should hold.
+    /// Append `orthogonal` scaled unit rows (the diagonal block, as warm bounds enter) and then
+    /// random rows up to k, remove random positions one by one: after every step the factor
+    /// inverts the Gram matrix of the rows it should hold, and a combination of the held rows
+    /// is found dependent with its coefficients.
     #[test]
     fn ldl_append_and_remove_match_dense(
         vals in prop::collection::vec(-1.0f64..1.0, N * N),
+        scales in prop::collection::vec(0.5f64..2.0, N),
         k in 1usize..=N,
+        orthogonal in 0usize..=N,
         removals in prop::collection::vec(0usize..N, 0..N),
     ) {
+        let orthogonal = orthogonal.min(k);
         let mut rows: Vec<Vec<f64>> = vals.chunks(N).take(k).map(|c| c.to_vec()).collect();
         // Diagonal dominance keeps them independent.
         for (i, r) in rows.iter_mut().enumerate() {
-            r[i] += 3.0;
+            if i < orthogonal {
+                *r = vec![0.0; N];
+                r[i] = scales[i];
+            } else {
+                r[i] += 3.0;
+            }
         }
         let mut ldl = Ldl::<f64, N>::new();
         let mut held: Vec<Vec<f64>> = Vec::new();
-        for r in &rows {
-            append(&mut ldl, &held, r);
+        for (i, r) in rows.iter().enumerate() {
+            if i < orthogonal {
+                prop_assert!(ldl.push_orthogonal(r[i] * r[i]));
+            } else {
+                append(&mut ldl, &held, r);
+            }
             held.push(r.clone());
             check_inverse(&ldl, &gram(&held));
         }
@@ -76,6 +90,27 @@ proptest! {
             ldl.remove(pos);
             held.remove(pos);
             check_inverse(&ldl, &gram(&held));
+        }
+        if !held.is_empty() {
+            // U_j = Σ (i + 1) U_i: pivot zero, coefficients i + 1.
+            let mut dependent = vec![0.0; N];
+            for (i, r) in held.iter().enumerate() {
+                for (d, v) in dependent.iter_mut().zip(r) {
+                    *d += (i + 1) as f64 * v;
+                }
+            }
+            let mut g = [0.0; N];
+            for (gk, r) in g.iter_mut().zip(&held) {
+                *gk = r.iter().zip(&dependent).map(|(x, y)| x * y).sum();
+            }
+            let diag: f64 = dependent.iter().map(|v| v * v).sum();
+            let (l, delta) = ldl.candidate(&g, diag);
+            prop_assert!(delta.abs() < 1e-9 * diag, "pivot {delta} of {diag}");
+            let mut coef = l;
+            ldl.solve_lt(&mut coef);
+            for (i, c) in coef.iter().take(held.len()).enumerate() {
+                prop_assert!((c - (i + 1) as f64).abs() < 1e-7, "coefficient {i}: {c}");
+            }
         }
         // Appending after removals keeps working (the factor stays consistent).
         if held.len() < N {
