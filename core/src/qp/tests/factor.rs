@@ -35,13 +35,19 @@ fn gram(rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn append(ldl: &mut Ldl<f64, N>, rows: &[Vec<f64>], new: &[f64]) {
+/// The factor's candidate row `l` and pivot for `new` against the held `rows`, and `‖new‖²`.
+fn candidate_of(ldl: &Ldl<f64, N>, rows: &[Vec<f64>], new: &[f64]) -> ([f64; N], f64, f64) {
     let mut g = [0.0; N];
     for (gk, r) in g.iter_mut().zip(rows) {
         *gk = r.iter().zip(new).map(|(x, y)| x * y).sum();
     }
     let diag: f64 = new.iter().map(|v| v * v).sum();
     let (l, delta) = ldl.candidate(&g, diag);
+    (l, delta, diag)
+}
+
+fn append(ldl: &mut Ldl<f64, N>, rows: &[Vec<f64>], new: &[f64]) {
+    let (l, delta, diag) = candidate_of(ldl, rows, new);
     assert!(delta > 1e-9 * diag, "random rows are independent");
     assert!(ldl.push(&l, delta));
 }
@@ -99,12 +105,7 @@ proptest! {
                     *d += (i + 1) as f64 * v;
                 }
             }
-            let mut g = [0.0; N];
-            for (gk, r) in g.iter_mut().zip(&held) {
-                *gk = r.iter().zip(&dependent).map(|(x, y)| x * y).sum();
-            }
-            let diag: f64 = dependent.iter().map(|v| v * v).sum();
-            let (l, delta) = ldl.candidate(&g, diag);
+            let (l, delta, diag) = candidate_of(&ldl, &held, &dependent);
             prop_assert!(delta.abs() < 1e-9 * diag, "pivot {delta} of {diag}");
             let mut coef = l;
             ldl.solve_lt(&mut coef);
@@ -131,13 +132,7 @@ fn ldl_rejects_a_dependent_row_and_gives_its_coefficients() {
     let mut ldl = Ldl::<f64, N>::new();
     append(&mut ldl, &[], &a);
     append(&mut ldl, std::slice::from_ref(&a), &b);
-    let held = [a, b];
-    let mut g = [0.0; N];
-    for (gk, r) in g.iter_mut().zip(&held) {
-        *gk = r.iter().zip(&c).map(|(x, y)| x * y).sum();
-    }
-    let diag: f64 = c.iter().map(|v| v * v).sum();
-    let (l, delta) = ldl.candidate(&g, diag);
+    let (l, delta, diag) = candidate_of(&ldl, &[a, b], &c);
     assert!(delta.abs() < 1e-12 * diag, "pivot {delta}");
     let mut coef = l;
     ldl.solve_lt(&mut coef);
