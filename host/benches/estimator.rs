@@ -15,31 +15,19 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use genu_core::estimator::{DEFAULT_VARIABLES, DefaultEstimator, Sample};
+use genu_core::estimator::{DEFAULT_VARIABLES, DefaultEstimator};
 use genu_core::qp::{ActiveSet, Problem, Settings, Solver};
 use genu_core::reduced::stand_in;
 use genu_host::bench_qp::{self, Sequence};
 use genu_host::qp_reference::ReferenceSolver;
 use genu_host::stream::StreamSample;
 
-const RATE_HZ: f32 = 1000.0;
+const RATE_HZ: u32 = 1000;
 const SAMPLES: u32 = 1100;
 const BODY_WEIGHT_N: f32 = 700.0;
 
 fn stream() -> Vec<StreamSample> {
-    (0..SAMPLES)
-        .map(|i| {
-            let input = genu_firmware_sim::gait::sample(i, RATE_HZ, BODY_WEIGHT_N);
-            StreamSample {
-                time_s: f64::from(i) / f64::from(RATE_HZ),
-                sample: Sample {
-                    flexion_rad: input.flexion_rad,
-                    force_n: input.force_n,
-                    moment_nm: input.moment_nm,
-                },
-            }
-        })
-        .collect()
+    genu_host::stream::synthetic_gait(SAMPLES, RATE_HZ, BODY_WEIGHT_N)
 }
 
 fn bench(c: &mut Criterion) {

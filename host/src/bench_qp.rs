@@ -321,23 +321,10 @@ impl std::fmt::Display for Summary {
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
-    use genu_core::estimator::Sample;
     use genu_core::reduced::stand_in;
 
     fn gait(n: u32) -> Vec<StreamSample> {
-        (0..n)
-            .map(|i| {
-                let input = genu_firmware_sim::gait::sample(i, 100.0, 700.0);
-                StreamSample {
-                    time_s: f64::from(i) / 100.0,
-                    sample: Sample {
-                        flexion_rad: input.flexion_rad,
-                        force_n: input.force_n,
-                        moment_nm: input.moment_nm,
-                    },
-                }
-            })
-            .collect()
+        crate::stream::synthetic_gait(n, 100, 700.0)
     }
 
     #[test]

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use genu_core::config::DeviceConfig;
-use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES, DefaultEstimator, Sample};
+use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES, DefaultEstimator};
 use genu_core::reduced::stand_in;
 use genu_core::wire::{estimate_flags, estimate_status};
 use serde::Serialize;
@@ -176,23 +176,7 @@ impl DemoInputs {
 /// [`SYNTHETIC_SAMPLES`] of the synthetic gait at [`SYNTHETIC_RATE_HZ`] for
 /// [`STAND_IN_BODY_WEIGHT_N`].
 pub fn synthetic_stream() -> Vec<StreamSample> {
-    (0..SYNTHETIC_SAMPLES)
-        .map(|i| {
-            let input = genu_firmware_sim::gait::sample(
-                i,
-                SYNTHETIC_RATE_HZ as f32,
-                STAND_IN_BODY_WEIGHT_N,
-            );
-            StreamSample {
-                time_s: f64::from(i) / f64::from(SYNTHETIC_RATE_HZ),
-                sample: Sample {
-                    flexion_rad: input.flexion_rad,
-                    force_n: input.force_n,
-                    moment_nm: input.moment_nm,
-                },
-            }
-        })
-        .collect()
+    stream::synthetic_gait(SYNTHETIC_SAMPLES, SYNTHETIC_RATE_HZ, STAND_IN_BODY_WEIGHT_N)
 }
 
 /// How the demo runs.

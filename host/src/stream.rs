@@ -178,6 +178,27 @@ pub fn read(path: &Path) -> Result<Vec<StreamSample>, StreamError> {
     parse(&text, path)
 }
 
+/// `n` samples of the firmware loop's synthetic gait signal ([`genu_firmware_sim::gait`], not
+/// recorded data) at `rate_hz`, for a subject of `body_weight_n`, timed from 0 s: the stream the
+/// demo, the benchmarks and the tests run when no recording is given.
+pub fn synthetic_gait(n: u32, rate_hz: u32, body_weight_n: f32) -> Vec<StreamSample> {
+    #[allow(clippy::cast_precision_loss)] // sample rates are far below 2²⁴
+    let rate = rate_hz as f32;
+    (0..n)
+        .map(|i| {
+            let input = genu_firmware_sim::gait::sample(i, rate, body_weight_n);
+            StreamSample {
+                time_s: f64::from(i) / f64::from(rate_hz),
+                sample: Sample {
+                    flexion_rad: input.flexion_rad,
+                    force_n: input.force_n,
+                    moment_nm: input.moment_nm,
+                },
+            }
+        })
+        .collect()
+}
+
 /// The CSV text of `rows`, with `comment` lines (each prefixed `# `) before the header. `f32`
 /// values are written in their shortest round-trip form, so reading gives the same bits.
 pub fn to_csv(rows: &[StreamSample], comment: &[&str]) -> String {

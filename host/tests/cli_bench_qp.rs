@@ -2,31 +2,14 @@
 //! that name the file.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::process::Command;
-
-use genu_core::estimator::Sample;
+mod common;
+use common::genu;
 use genu_core::reduced::stand_in;
 use genu_host::stream::{self, StreamSample};
 
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
-
 /// Two strides of the firmware loop's synthetic gait signal at 100 Hz (not recorded data).
 fn synthetic_stream() -> Vec<StreamSample> {
-    (0..220u32)
-        .map(|i| {
-            let input = genu_firmware_sim::gait::sample(i, 100.0, 700.0);
-            StreamSample {
-                time_s: f64::from(i) / 100.0,
-                sample: Sample {
-                    flexion_rad: input.flexion_rad,
-                    force_n: input.force_n,
-                    moment_nm: input.moment_nm,
-                },
-            }
-        })
-        .collect()
+    stream::synthetic_gait(220, 100, 700.0)
 }
 
 #[test]

@@ -6,14 +6,11 @@
     missing_docs
 )]
 
+mod common;
+use common::genu;
 use std::path::Path;
-use std::process::Command;
 
 use genu_core::wire::{estimate_flags, estimate_status};
-
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
 
 fn demo_json(out: &Path, extra: &[&str]) -> serde_json::Value {
     let run = genu()

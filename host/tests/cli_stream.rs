@@ -2,39 +2,22 @@
 //! and as a child process on stdin/stdout, driven by the CLI.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::process::Command;
-
-use genu_core::estimator::Sample;
+mod common;
+use common::genu;
 use genu_core::reduced::stand_in;
-use genu_firmware_sim::gait;
-use genu_host::stream::{self, StreamSample};
+use genu_host::stream;
 
 const BODY_WEIGHT_N: f32 = 700.0;
-
-fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
-}
 
 /// A synthetic gait stream at `rate_hz` (see `genu_firmware_sim::gait`), with `nan_at`
 /// samples' vertical force replaced by NaN.
 fn write_stream(path: &std::path::Path, n: u32, rate_hz: u32, nan_at: &[u32]) {
-    let rows: Vec<StreamSample> = (0..n)
-        .map(|i| {
-            let input = gait::sample(i, rate_hz as f32, BODY_WEIGHT_N);
-            let mut force_n = input.force_n;
-            if nan_at.contains(&i) {
-                force_n[1] = f32::NAN;
-            }
-            StreamSample {
-                time_s: f64::from(i) / f64::from(rate_hz),
-                sample: Sample {
-                    flexion_rad: input.flexion_rad,
-                    force_n,
-                    moment_nm: input.moment_nm,
-                },
-            }
-        })
-        .collect();
+    let mut rows = stream::synthetic_gait(n, rate_hz, BODY_WEIGHT_N);
+    for &i in nan_at {
+        if let Some(row) = rows.get_mut(i as usize) {
+            row.sample.force_n[1] = f32::NAN;
+        }
+    }
     stream::write(
         path,
         &rows,
