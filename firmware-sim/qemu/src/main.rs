@@ -251,6 +251,12 @@ mod uart {
                 // The smallest divider the CMSDK UART accepts; the emulated line has no rate.
                 write_volatile(BAUDDIV as *mut u32, 16);
                 write_volatile(CTRL as *mut u32, 0b11);
+                // A read of DATA (empty now: nothing is lost) makes QEMU's UART ask its
+                // chardev for input again. Enabling the receiver does not: if the host wrote
+                // before this point, QEMU had stopped watching stdin (the receiver was off)
+                // and the emulation waited for input it never read (seen under load: 3 runs
+                // in 6 stalled). On the hardware the read is harmless.
+                let _ = read_volatile(DATA as *const u32);
             }
             Self(())
         }
