@@ -365,15 +365,18 @@ mod tests {
         }
     }
 
+    /// The value of coordinate `c` of `joint` in `q` (joint coordinates in order).
+    fn value_in(joint: &Joint, q: &[f64], c: &str) -> Option<f64> {
+        joint
+            .coordinates
+            .iter()
+            .position(|k| k.name == c)
+            .map(|j| q[j])
+    }
+
     /// The child offset frame in the ground: `X_g←parent body · P · [R | p]`.
     fn child_frame(joint: &Joint, parent_body: &Isometry3<f64>, q: &[f64]) -> Isometry3<f64> {
-        let value_of = |c: &str| {
-            joint
-                .coordinates
-                .iter()
-                .position(|k| k.name == c)
-                .map(|j| q[j])
-        };
+        let value_of = |c: &str| value_in(joint, q, c);
         parent_body
             * joint_parent_from_child(joint, &value_of).unwrap()
             * offset_isometry(&joint.child)
@@ -394,13 +397,7 @@ mod tests {
                     .map(|_| rng.uniform(-1.2, 0.15))
                     .collect();
                 let (f, m) = (rng.vector(800.0), rng.vector(80.0));
-                let value_of = |c: &str| {
-                    joint
-                        .coordinates
-                        .iter()
-                        .position(|k| k.name == c)
-                        .map(|j| q[j])
-                };
+                let value_of = |c: &str| value_in(&joint, &q, c);
                 let parent =
                     parent_frame_in_ground(&joint, &parent_body.rotation.to_rotation_matrix());
                 let tau = generalised_forces(&joint, &parent, &value_of, &f, &m).unwrap();
