@@ -314,9 +314,9 @@ pub(crate) fn dot<T: Real, const N: usize>(a: &[T; N], b: &[T; N]) -> T {
 }
 
 /// Whether every entry above the diagonal is zero (the solver reads only the upper triangle).
-#[allow(clippy::float_cmp)] // exact zeros are what makes the shortcut exact
 /// H is finite here (the solver checks first), so the sum of magnitudes is zero exactly when
 /// every term is: one add per entry, no branch.
+#[allow(clippy::float_cmp)] // exact zeros are what makes the shortcut exact
 fn is_diagonal<T: Real, const N: usize>(H: &[[T; N]; N]) -> bool {
     let off: T = H.iter().enumerate().fold(T::ZERO, |acc, (i, row)| {
         row.iter().skip(i + 1).fold(acc, |a, &h| a + h.abs())
