@@ -17,6 +17,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::collections::HashMap;
+use std::io::{BufRead, BufReader};
 use std::process::Command;
 
 /// The inlined frames of an address, innermost first: (function, file:line).
@@ -90,10 +91,14 @@ fn symbol(elf: &str, name: &str) -> u32 {
 
 /// Instruction counts per address between consecutive executions of `mark`.
 fn per_sample(trace: &str, mark: u32) -> Vec<HashMap<u32, u64>> {
-    let text = std::fs::read_to_string(trace).expect("the trace log reads");
+    // Line by line: the log is about half a gigabyte.
+    let file = std::fs::File::open(trace).expect("the trace log opens");
+    let lines = BufReader::new(file)
+        .lines()
+        .map(|l| l.expect("the trace log reads"));
     let mut samples = Vec::new();
     let mut current: Option<HashMap<u32, u64>> = None;
-    for line in text.lines().filter(|l| l.starts_with("Trace")) {
+    for line in lines.filter(|l| l.starts_with("Trace")) {
         // "Trace 0: 0x… [flags/PC/…] symbol"
         let Some(pc) = line
             .split_once('/')
