@@ -4,6 +4,7 @@
 
 mod accumulator;
 mod config;
+mod fixed_frames;
 mod frame;
 mod stuffing;
 
