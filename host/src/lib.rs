@@ -47,38 +47,17 @@
 //! SI units inside genu (metres, newtons, seconds, radians) with the unit in every name. Files keep
 //! their own units at the boundary, and each reader states the conversion it applies.
 
-pub mod anatomy;
-pub mod bench_qp;
-pub mod c3d;
-pub mod compare;
-pub mod contact;
-pub mod data;
-pub mod demo;
-pub mod device_config;
-pub mod distance;
-pub mod fault_injector;
+pub mod contact_points;
+pub mod device;
 pub mod filter;
-pub mod forces;
-pub mod gait;
-pub mod implant;
-pub mod inspect;
-pub mod link;
-pub mod mesh;
+pub mod io;
 pub mod msk;
-pub mod muscle;
-pub mod osim;
 pub mod plot;
-pub mod pose;
-pub mod qp_reference;
-pub mod reduce;
-pub mod spp;
-pub mod stance;
-pub mod static_opt;
-pub mod stl;
-pub mod sto;
-pub mod stream;
 mod test_rng;
-pub mod trajectory;
-pub mod trc;
-pub mod trial;
-pub mod validate;
+
+// The paths before the wings, until every user names the wing.
+pub use contact_points::{anatomy, compare, contact, distance, pose, spp, trajectory};
+pub use device::config as device_config;
+pub use device::{bench_qp, demo, fault_injector, link, qp_reference, reduce, stream};
+pub use io::{c3d, data, implant, inspect, mesh, osim, stl, sto, trc, trial};
+pub use msk::{forces, gait, muscle, stance, static_opt, validate};

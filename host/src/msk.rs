@@ -54,8 +54,10 @@
 pub mod angles;
 pub mod derivatives;
 pub mod external;
+pub mod forces;
 pub mod from_markers;
 pub mod from_osim;
+pub mod gait;
 pub mod inertia;
 pub mod interpolation;
 pub mod joint;
@@ -63,10 +65,14 @@ pub mod joint_centre;
 pub mod marker_placement;
 pub mod mko;
 pub mod model;
+pub mod muscle;
 pub mod newton_euler;
 pub mod reference;
 pub mod segment;
 pub mod segment_inertia;
+pub mod stance;
+pub mod static_opt;
+pub mod validate;
 
 #[cfg(test)]
 mod test_support;
