@@ -5,7 +5,7 @@
 //! the UART for another transport):
 //! - a **link**, any `embedded-io` byte stream (`Read`, `ReadReady` and `Write` of
 //!   [`embedded_io`]): a UART on the device, a pseudo-terminal or stdio on the host
-//!   (`genu_host::link`), an in-memory pipe ([`MemLink`]) in tests and soaks;
+//!   (`genu_host::device::link`), an in-memory pipe ([`MemLink`]) in tests and soaks;
 //! - a **clock** ([`Clock`]): a microsecond time base for the schedule and a cycle counter for the
 //!   solve cost (SysTick on the device, [`SimClock`] in tests, `std::time::Instant` on the host).
 //!

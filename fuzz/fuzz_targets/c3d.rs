@@ -5,5 +5,5 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = genu_host::c3d::parse_c3d(Path::new("fuzz.c3d"), data);
+    let _ = genu_host::io::c3d::parse_c3d(Path::new("fuzz.c3d"), data);
 });

@@ -5,5 +5,5 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = genu_host::implant::parse_implant_csv(data, Path::new("fuzz.csv"));
+    let _ = genu_host::io::implant::parse_implant_csv(data, Path::new("fuzz.csv"));
 });

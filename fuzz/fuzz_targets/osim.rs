@@ -6,6 +6,6 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(text) = std::str::from_utf8(data) {
-        let _ = genu_host::osim::parse_str(text, Path::new("fuzz.osim"));
+        let _ = genu_host::io::osim::parse_str(text, Path::new("fuzz.osim"));
     }
 });

@@ -5,5 +5,5 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = genu_host::sto::parse_sto(data, Path::new("fuzz.sto"));
+    let _ = genu_host::io::sto::parse_sto(data, Path::new("fuzz.sto"));
 });

@@ -5,5 +5,5 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = genu_host::trc::parse_trc(data, Path::new("fuzz.trc"));
+    let _ = genu_host::io::trc::parse_trc(data, Path::new("fuzz.trc"));
 });

@@ -6,8 +6,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use genu_host::contact::{self, ContactConfig, ContactModel};
-use genu_host::mesh::LengthUnit;
+use genu_host::contact_points::contact::{self, ContactConfig, ContactModel};
+use genu_host::io::mesh::LengthUnit;
 
 fn one_frame(c: &mut Criterion) {
     let paths = [
@@ -15,13 +15,13 @@ fn one_frame(c: &mut Criterion) {
         "gc6-dm/Tibial_Insert_contact.stl",
         "gc6-dm/Fluoroscopic_Gait_Data.sto",
     ]
-    .map(|p| genu_host::data::require("bench contact", p));
+    .map(|p| genu_host::io::data::require("bench contact", p));
     let [Some(femur), Some(tibia), Some(poses)] = paths else {
         return;
     };
-    let femur = genu_host::stl::read_mesh(&femur, LengthUnit::Metre).unwrap();
-    let tibia = genu_host::stl::read_mesh(&tibia, LengthUnit::Metre).unwrap();
-    let poses = genu_host::pose::read_poses(&poses, None).unwrap();
+    let femur = genu_host::io::stl::read_mesh(&femur, LengthUnit::Metre).unwrap();
+    let tibia = genu_host::io::stl::read_mesh(&tibia, LengthUnit::Metre).unwrap();
+    let poses = genu_host::contact_points::pose::read_poses(&poses, None).unwrap();
     let (femur, tibia, poses) = contact::in_genu_frames(&femur, &tibia, &poses);
     let model = ContactModel::new(&femur, &tibia, &ContactConfig::default()).unwrap();
     let pose = &poses.frames[50];

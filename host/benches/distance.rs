@@ -14,15 +14,15 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{BenchmarkId, Criterion};
-use genu_host::distance::{BruteForce, Bvh, MeshDistance};
-use genu_host::mesh::{LengthUnit, TriMesh};
+use genu_host::contact_points::distance::{BruteForce, Bvh, MeshDistance};
+use genu_host::io::mesh::{LengthUnit, TriMesh};
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 const WHO: &str = "benches/distance";
 
 fn mesh(relative: &str) -> Option<TriMesh> {
-    let path = genu_host::data::require(WHO, relative)?;
-    match genu_host::stl::read_mesh(&path, LengthUnit::Metre) {
+    let path = genu_host::io::data::require(WHO, relative)?;
+    match genu_host::io::stl::read_mesh(&path, LengthUnit::Metre) {
         Ok(mesh) => Some(mesh),
         Err(e) => {
             eprintln!("skipped: {WHO}: {e}");
@@ -34,7 +34,7 @@ fn mesh(relative: &str) -> Option<TriMesh> {
 /// Femoral → insert transforms of the fluoroscopic gait file: the columns are really xtrans,
 /// ytrans, ztrans (m), xrot, yrot, zrot (rad), an intrinsic X-Y-Z rotation (see the data README).
 fn gait_poses(path: &Path) -> Option<Vec<(f64, Isometry3<f64>)>> {
-    let table = match genu_host::sto::read_sto(path) {
+    let table = match genu_host::io::sto::read_sto(path) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("skipped: {WHO}: {e}");
@@ -111,7 +111,7 @@ fn main() {
     });
 
     let mut sets = vec![("own_frame".to_string(), insert.vertices_m.clone())];
-    let poses = genu_host::data::require(WHO, "gc6-dm/Fluoroscopic_Gait_Data.sto")
+    let poses = genu_host::io::data::require(WHO, "gc6-dm/Fluoroscopic_Gait_Data.sto")
         .and_then(|p| gait_poses(&p))
         .unwrap_or_default();
     // Least and most flexed frames of the gait cycle.

@@ -5,8 +5,8 @@
 //!
 //! Variants: `Estimator::step` (f32, the device's whole per-sample path, warm-started), the
 //! core solver f32 cold and f64 warm on the same QPs, and clarabel through
-//! `genu_host::qp_reference::ReferenceSolver` (data updated in place). Criterion times whole
-//! sequences (per-sample time = reported time / 1100); then `genu_host::bench_qp::run` prints
+//! `genu_host::device::qp_reference::ReferenceSolver` (data updated in place). Criterion times whole
+//! sequences (per-sample time = reported time / 1100); then `genu_host::device::bench_qp::run` prints
 //! the `genu bench-qp` summary of the same sequence.
 //!
 //! Run with `cargo bench -p genu-host --bench estimator -- --warm-up-time 1 --measurement-time 3`.
@@ -18,16 +18,16 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use genu_core::estimator::{DEFAULT_VARIABLES, DefaultEstimator};
 use genu_core::qp::{ActiveSet, Problem, Settings, Solver};
 use genu_core::reduced::stand_in;
-use genu_host::bench_qp::{self, Sequence};
-use genu_host::qp_reference::ReferenceSolver;
-use genu_host::stream::StreamSample;
+use genu_host::device::bench_qp::{self, Sequence};
+use genu_host::device::qp_reference::ReferenceSolver;
+use genu_host::device::stream::StreamSample;
 
 const RATE_HZ: u32 = 1000;
 const SAMPLES: u32 = 1100;
 const BODY_WEIGHT_N: f32 = 700.0;
 
 fn stream() -> Vec<StreamSample> {
-    genu_host::stream::synthetic_gait(SAMPLES, RATE_HZ, BODY_WEIGHT_N)
+    genu_host::device::stream::synthetic_gait(SAMPLES, RATE_HZ, BODY_WEIGHT_N)
 }
 
 fn bench(c: &mut Criterion) {

@@ -1,7 +1,7 @@
 //! The whole contact-force pipeline on JW og3 (issue 5: aim ≤ 2 s, release, single thread):
 //! C3D read, path (a) kinematics of the 291 frames, consistent derivatives, inverse dynamics,
 //! gait2392 on the leg and the static optimisation of the 87 stance frames
-//! (`genu_host::forces::contact::run`); and the static optimisation alone on og3's own stance
+//! (`genu_host::msk::forces::contact::run`); and the static optimisation alone on og3's own stance
 //! frames (per-frame time = reported time / 87). Needs the data (`GENU_DATA`); prints a line and
 //! does nothing without it.
 //!
@@ -12,15 +12,15 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use genu_core::contact::LCP;
-use genu_host::forces::contact::{DYNAMIC_COORDINATES, frame_inputs, multiplier_rows, run};
-use genu_host::forces::{InverseDynamicsOptions, run_trial};
+use genu_host::device::reduce::Leg;
+use genu_host::msk::forces::contact::{DYNAMIC_COORDINATES, frame_inputs, multiplier_rows, run};
+use genu_host::msk::forces::{InverseDynamicsOptions, run_trial};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
-use genu_host::reduce::Leg;
-use genu_host::static_opt::{StaticOptConfig, StaticOptimisation};
+use genu_host::msk::static_opt::{StaticOptConfig, StaticOptimisation};
 
 fn bench(c: &mut Criterion) {
-    let data = genu_host::data::data_dir();
+    let data = genu_host::io::data::data_dir();
     let (c3d, osim) = (
         data.join("gc4-jw/jw_ngait_og3.c3d"),
         data.join("gait2392/gait2392_thelen2003muscle.osim"),
@@ -32,7 +32,7 @@ fn bench(c: &mut Criterion) {
         );
         return;
     }
-    let osim = genu_host::osim::read(&osim).unwrap();
+    let osim = genu_host::io::osim::read(&osim).unwrap();
     let options = InverseDynamicsOptions::jw();
     let mut group = c.benchmark_group("forces");
     group.sample_size(10);

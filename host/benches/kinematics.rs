@@ -9,11 +9,11 @@ use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 
 fn bench(c: &mut Criterion) {
-    let Some(path) = genu_host::data::require("benches::kinematics", "gc4-jw/jw_ngait_og3.c3d")
+    let Some(path) = genu_host::io::data::require("benches::kinematics", "gc4-jw/jw_ngait_og3.c3d")
     else {
         return;
     };
-    let Ok(trial) = genu_host::c3d::read_c3d(&path) else {
+    let Ok(trial) = genu_host::io::c3d::read_c3d(&path) else {
         return;
     };
     let labels = MarkerLabels::grand_challenge(Side::Right);

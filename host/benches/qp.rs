@@ -2,7 +2,7 @@
 //! M = 3 equalities, every variable boxed) varying smoothly over one gait-like cycle.
 //!
 //! Variants: core f32 cold, core f32 warm (from the previous sample's active set), core f64
-//! cold and warm, and clarabel through `genu_host::qp_reference::ReferenceSolver` (data
+//! cold and warm, and clarabel through `genu_host::device::qp_reference::ReferenceSolver` (data
 //! updated in place, one build per sequence). Criterion times whole sequences (per-solve time
 //! = reported time / 1000); a summary then prints the median of individually timed solves
 //! and the ratio clarabel / core f32 warm.
@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use genu_core::qp::{ActiveSet, Problem, Settings, Solver, Start};
-use genu_host::qp_reference::ReferenceSolver;
+use genu_host::device::qp_reference::ReferenceSolver;
 
 const N: usize = 12;
 const M: usize = 3;

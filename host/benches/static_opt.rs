@@ -1,6 +1,6 @@
 //! Static optimisation per frame at the size of one leg with the pelvis driven: 36 natural
 //! coordinates (thigh, shank, foot), 43 musculotendon units, 30 constraint multipliers, one
-//! clarabel solver updated in place frame after frame (`genu_host::static_opt`).
+//! clarabel solver updated in place frame after frame (`genu_host::msk::static_opt`).
 //!
 //! The frames are synthetic but feasible by construction (`b = L F − Kᵀ λ` with known
 //! `F ≥ 0`): dense lever arms of a few centimetres and unit-scale Jacobian rows, varying
@@ -13,7 +13,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use genu_host::static_opt::{
+use genu_host::msk::static_opt::{
     FrameInput, MultiplierRow, Objective, Role, StaticOptConfig, StaticOptimisation, Weights,
 };
 use nalgebra::{DMatrix, DVector};

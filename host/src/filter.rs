@@ -568,7 +568,7 @@ mod tests {
     #[test]
     fn real_gait_markers_are_smoothed_without_lag() {
         let path = crate::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
-        let trial = crate::c3d::read_c3d(&path).unwrap();
+        let trial = crate::io::c3d::read_c3d(&path).unwrap();
         let rate_hz = trial.rate_hz();
         for (label, axis) in [
             ("RShankSuperior", 0),

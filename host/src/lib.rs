@@ -54,10 +54,3 @@ pub mod io;
 pub mod msk;
 pub mod plot;
 mod test_rng;
-
-// The paths before the wings, until every user names the wing.
-pub use contact_points::{anatomy, compare, contact, distance, pose, spp, trajectory};
-pub use device::config as device_config;
-pub use device::{bench_qp, demo, fault_injector, link, qp_reference, reduce, stream};
-pub use io::{c3d, data, implant, inspect, mesh, osim, stl, sto, trc, trial};
-pub use msk::{forces, gait, muscle, stance, static_opt, validate};

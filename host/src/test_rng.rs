@@ -1,5 +1,5 @@
 //! The tests' deterministic random generator (SplitMix64), so a failing case can be re-run; it
-//! also drives [`crate::fault_injector`], whose runs a seed must reproduce.
+//! also drives [`crate::device::fault_injector`], whose runs a seed must reproduce.
 //! Modules add the draws they need (vectors, rotations, segments) as their own `impl Rng` blocks.
 
 /// SplitMix64 state; `Rng(seed)` starts from the raw state `seed`.

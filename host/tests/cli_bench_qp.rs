@@ -5,7 +5,7 @@
 mod common;
 use common::genu;
 use genu_core::reduced::stand_in;
-use genu_host::stream::{self, StreamSample};
+use genu_host::device::stream::{self, StreamSample};
 
 /// Two strides of the firmware loop's synthetic gait signal at 100 Hz (not recorded data).
 fn synthetic_stream() -> Vec<StreamSample> {
@@ -18,7 +18,7 @@ fn bench_qp_json_has_exactly_the_stable_keys() {
     let input = dir.path().join("stream.csv");
     let config = dir.path().join("device.toml");
     stream::write(&input, &synthetic_stream(), &["synthetic gait, cli test"]).unwrap();
-    genu_host::device_config::write(
+    genu_host::device::config::write(
         &config,
         &stand_in::config(700.0),
         Some(&stand_in::GROUP_NAMES),
@@ -70,7 +70,7 @@ fn bench_qp_names_the_bad_file() {
     let input = dir.path().join("stream.csv");
     std::fs::write(&input, "time_s,flexion\n").unwrap();
     let config = dir.path().join("device.cfg");
-    genu_host::device_config::write(&config, &stand_in::config(700.0), None).unwrap();
+    genu_host::device::config::write(&config, &stand_in::config(700.0), None).unwrap();
     let out = genu()
         .args(["bench-qp", "--input"])
         .arg(&input)

@@ -17,9 +17,9 @@ struct Dm {
 
 fn dm() -> Option<Dm> {
     Some(Dm {
-        femur: genu_host::data::require("cli_contact", "gc6-dm/Femoral_Component_contact.stl")?,
-        tibia: genu_host::data::require("cli_contact", "gc6-dm/Tibial_Insert_contact.stl")?,
-        poses: genu_host::data::require("cli_contact", "gc6-dm/Fluoroscopic_Gait_Data.sto")?,
+        femur: genu_host::io::data::require("cli_contact", "gc6-dm/Femoral_Component_contact.stl")?,
+        tibia: genu_host::io::data::require("cli_contact", "gc6-dm/Tibial_Insert_contact.stl")?,
+        poses: genu_host::io::data::require("cli_contact", "gc6-dm/Fluoroscopic_Gait_Data.sto")?,
     })
 }
 
@@ -130,7 +130,7 @@ fn contact_on_the_dm_cycle_writes_the_csv_and_the_stable_json_then_fit_and_compa
             assert!(r["r_squared"].as_f64().unwrap() <= 1.0);
         }
     }
-    let file = genu_host::trajectory::read_toml(&toml).unwrap();
+    let file = genu_host::contact_points::trajectory::read_toml(&toml).unwrap();
     assert_eq!(file.frames, 101);
     file.trajectory().unwrap();
 

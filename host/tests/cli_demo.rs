@@ -127,7 +127,7 @@ fn demo_on_a_clean_link_answers_everything_and_refuses_a_bad_rate() {
 fn demo_names_a_broken_fixture() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
-        dir.path().join(genu_host::demo::STREAM_FIXTURE),
+        dir.path().join(genu_host::device::demo::STREAM_FIXTURE),
         "time_s,flexion_rad\n",
     )
     .unwrap();
@@ -141,7 +141,7 @@ fn demo_names_a_broken_fixture() {
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(
-        stderr.contains(genu_host::demo::STREAM_FIXTURE) && stderr.contains("line 1"),
+        stderr.contains(genu_host::device::demo::STREAM_FIXTURE) && stderr.contains("line 1"),
         "{stderr}"
     );
 }

@@ -1,6 +1,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 //! `genu forces` on JW og3 (skipped without the data): the knee-loads CSV and .sto, the JSON
-//! summary, and a stream that `genu_host::stream` reads back and that equals the committed
+//! summary, and a stream that `genu_host::device::stream` reads back and that equals the committed
 //! fixture `fixtures/jw-og3-stream.csv` row for row (same pipeline, same bits); a file that is
 //! not a C3D is a clear error.
 
@@ -29,7 +29,7 @@ fn jw_og3_forces_outputs_and_stream() {
         "time_s,stance_pct,knee_flexion_deg,force_x_n,force_y_n,force_z_n,kam_nm,kfm_nm,rotation_nm\n"
     ));
     assert_eq!(csv.lines().count(), 292);
-    let sto = genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_knee_loads.sto")).unwrap();
+    let sto = genu_host::io::sto::read_sto(dir.path().join("jw_ngait_og3_knee_loads.sto")).unwrap();
     assert_eq!(sto.labels[0], "time");
     // The contact forces over stance: the columns, one row per stance frame, all solved.
     let forces = std::fs::read_to_string(dir.path().join("jw_ngait_og3_forces.csv")).unwrap();
@@ -58,16 +58,16 @@ fn jw_og3_forces_outputs_and_stream() {
             .unwrap()
             <= 1e-6
     );
-    let sto = genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_forces.sto")).unwrap();
+    let sto = genu_host::io::sto::read_sto(dir.path().join("jw_ngait_og3_forces.sto")).unwrap();
     assert_eq!(sto.labels[0], "time");
     let muscles =
-        genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_muscle_forces.sto")).unwrap();
+        genu_host::io::sto::read_sto(dir.path().join("jw_ngait_og3_muscle_forces.sto")).unwrap();
     assert_eq!(muscles.labels.len(), 44, "time and the 43 units");
-    let rows = genu_host::stream::read(&stream).unwrap();
+    let rows = genu_host::device::stream::read(&stream).unwrap();
     assert_eq!(rows.len(), 291);
     let fixture =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/jw-og3-stream.csv");
-    let committed = genu_host::stream::read(&fixture).unwrap();
+    let committed = genu_host::device::stream::read(&fixture).unwrap();
     assert_eq!(rows, committed);
 }
 

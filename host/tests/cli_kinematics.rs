@@ -53,7 +53,7 @@ fn jw_og3_outputs_have_the_issue_names() {
          ankle_flexion_deg,constraint_residual,marker_rms_mm,status"
     );
     assert_eq!(lines.count(), 291);
-    let mot = genu_host::sto::read_sto(dir.path().join("jw_ngait_og3_kinematics.mot")).unwrap();
+    let mot = genu_host::io::sto::read_sto(dir.path().join("jw_ngait_og3_kinematics.mot")).unwrap();
     assert_eq!(mot.n_rows(), 291);
     assert!(mot.column("knee_flexion_r").is_some());
     assert!(dir.path().join("jw_ngait_og3_segments.csv").is_file());

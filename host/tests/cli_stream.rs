@@ -5,7 +5,7 @@
 mod common;
 use common::genu;
 use genu_core::reduced::stand_in;
-use genu_host::stream;
+use genu_host::device::stream;
 
 const BODY_WEIGHT_N: f32 = 700.0;
 
@@ -34,7 +34,7 @@ fn stream_answers_every_sample_identically_to_the_in_process_estimator(port: &st
     let config = dir.path().join("device.bin");
     let out = dir.path().join("estimates.csv");
     write_stream(&input, 1500, 500, &[700]);
-    genu_host::device_config::write(&config, &stand_in::config(BODY_WEIGHT_N), None).unwrap();
+    genu_host::device::config::write(&config, &stand_in::config(BODY_WEIGHT_N), None).unwrap();
 
     let run = genu()
         .args(["stream", "--port", port, "--json", "--input"])
@@ -116,7 +116,7 @@ fn failing_stream(port: &str, file_name: &str, rate_hz: u32) -> String {
     let input = dir.path().join(file_name);
     let config = dir.path().join("device.bin");
     write_stream(&input, 20, rate_hz, &[]);
-    genu_host::device_config::write(&config, &stand_in::config(BODY_WEIGHT_N), None).unwrap();
+    genu_host::device::config::write(&config, &stand_in::config(BODY_WEIGHT_N), None).unwrap();
     let run = genu()
         .args(["stream", "--port", port, "--input"])
         .arg(&input)

@@ -37,9 +37,10 @@ fn jw_og3_validate_json_plots_and_tables() {
                 plot.display()
             );
         }
-        let sto =
-            genu_host::sto::read_sto(dir.path().join(format!("jw_ngait_og3_{model}_stance.sto")))
-                .unwrap();
+        let sto = genu_host::io::sto::read_sto(
+            dir.path().join(format!("jw_ngait_og3_{model}_stance.sto")),
+        )
+        .unwrap();
         assert_eq!(sto.labels[0], "time");
     }
     let d = &json["model_differences"]["spp_minus_lcp"];

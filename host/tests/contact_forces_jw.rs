@@ -5,28 +5,32 @@
 //! model: nothing is tuned to it) meets the targets. Skipped without the data.
 
 use genu_core::contact::LCP;
-use genu_host::forces::contact::{ContactForces, contact_forces};
-use genu_host::forces::{InverseDynamicsOptions, TrialRun, run_trial};
-use genu_host::implant::{body_weight_n, read_implant_csv};
+use genu_host::device::reduce::Leg;
+use genu_host::io::implant::{body_weight_n, read_implant_csv};
+use genu_host::msk::forces::contact::{ContactForces, contact_forces};
+use genu_host::msk::forces::{InverseDynamicsOptions, TrialRun, run_trial};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
-use genu_host::reduce::Leg;
-use genu_host::static_opt::StaticOptConfig;
-use genu_host::validate::{CompartmentAgreement, compartments, implant_curves};
+use genu_host::msk::static_opt::StaticOptConfig;
+use genu_host::msk::validate::{CompartmentAgreement, compartments, implant_curves};
 
 /// The default static optimisation of JW's stance with `muscles`.
-fn static_optimisation(run: &TrialRun, muscles: &genu_host::muscle::MuscleSet) -> ContactForces {
+fn static_optimisation(
+    run: &TrialRun,
+    muscles: &genu_host::msk::muscle::MuscleSet,
+) -> ContactForces {
     let options = InverseDynamicsOptions::jw();
     contact_forces(run, muscles, &options, StaticOptConfig::default(), |_| {}).unwrap()
 }
 
 fn solve(knee: KneeModel) -> Option<(TrialRun, ContactForces, CompartmentAgreement)> {
-    let c3d = genu_host::data::require(module_path!(), "gc4-jw/jw_ngait_og3.c3d")?;
-    let csv = genu_host::data::require(module_path!(), "gc4-jw/jw_ngait_og3_knee_forces.csv")?;
-    let osim = genu_host::data::require(module_path!(), "gait2392/gait2392_thelen2003muscle.osim")?;
+    let c3d = genu_host::io::data::require(module_path!(), "gc4-jw/jw_ngait_og3.c3d")?;
+    let csv = genu_host::io::data::require(module_path!(), "gc4-jw/jw_ngait_og3_knee_forces.csv")?;
+    let osim =
+        genu_host::io::data::require(module_path!(), "gait2392/gait2392_thelen2003muscle.osim")?;
     let options = InverseDynamicsOptions::jw();
     let run = run_trial(&c3d, knee, &options, |_| {}).unwrap();
-    let model = genu_host::osim::read(&osim).unwrap();
+    let model = genu_host::io::osim::read(&osim).unwrap();
     let leg = Leg::from_markers(&model, &run.trial.markers, Side::Right).unwrap();
     assert!(leg.skipped.is_empty(), "{:?}", leg.skipped);
     assert_eq!(leg.muscles.units.len(), 43, "gait2392's right leg");
@@ -83,7 +87,7 @@ fn jw_og3_contact_forces_against_the_implant() {
     let Some((lcp_run, lcp, lcp_a)) = solve(KneeModel::ContactPoints(LCP)) else {
         return;
     };
-    let spp_trajectory = genu_host::spp::feikes2003_trajectory()
+    let spp_trajectory = genu_host::contact_points::spp::feikes2003_trajectory()
         .unwrap()
         .fit
         .trajectory;
@@ -139,7 +143,7 @@ fn jw_og3_unscalable_muscle_and_infeasible_frames() {
     let osim = genu_host::data_or_skip!("gait2392/gait2392_thelen2003muscle.osim");
     let options = InverseDynamicsOptions::jw();
     let run = run_trial(&c3d, KneeModel::ContactPoints(LCP), &options, |_| {}).unwrap();
-    let mut model = genu_host::osim::read(&osim).unwrap();
+    let mut model = genu_host::io::osim::read(&osim).unwrap();
 
     // semimem_r's origin moved to the torso, which no segment map covers.
     let semimem = model
@@ -176,7 +180,7 @@ fn jw_og3_unscalable_muscle_and_infeasible_frames() {
         "lat_gas_r",
     ];
     let mut muscles = Leg::from_markers(
-        &genu_host::osim::read(&osim).unwrap(),
+        &genu_host::io::osim::read(&osim).unwrap(),
         &run.trial.markers,
         Side::Right,
     )

@@ -10,8 +10,10 @@ use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator, Sample};
 use genu_core::reduced::stand_in;
 use genu_core::wire::{Message, estimate_flags};
 use genu_firmware_sim::gait;
-use genu_host::fault_injector::{FaultInjector, FaultRates};
-use genu_host::link::{DeviceOptions, Session, StreamOptions, TimedSample, open_pty, spawn_device};
+use genu_host::device::fault_injector::{FaultInjector, FaultRates};
+use genu_host::device::link::{
+    DeviceOptions, Session, StreamOptions, TimedSample, open_pty, spawn_device,
+};
 
 const BODY_WEIGHT_N: f32 = 700.0;
 const RATE_HZ: u32 = 1000;

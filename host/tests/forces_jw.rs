@@ -6,7 +6,7 @@
 //! stream round trip. Skipped without the data; run in release.
 
 use genu_core::contact::LCP;
-use genu_host::forces::{InverseDynamicsOptions, run_trial};
+use genu_host::msk::forces::{InverseDynamicsOptions, run_trial};
 use genu_host::msk::model::KneeModel;
 
 #[test]
@@ -70,8 +70,8 @@ fn jw_og3_knee_loads() {
     // The stream is the loads in the estimator's conventions and survives a write/read.
     let rows = d.stream(false);
     assert_eq!(rows.len(), d.frames.len());
-    let text = genu_host::stream::to_csv(&rows, &["test"]);
-    let back = genu_host::stream::parse(&text, std::path::Path::new("t.csv")).unwrap();
+    let text = genu_host::device::stream::to_csv(&rows, &["test"]);
+    let back = genu_host::device::stream::parse(&text, std::path::Path::new("t.csv")).unwrap();
     assert_eq!(back, rows);
     for (r, f) in rows.iter().zip(&d.frames) {
         let kfm = f.loads.kfm_nm as f32;
@@ -85,14 +85,14 @@ fn jw_og3_knee_loads() {
 /// plate contact for the right leg; the error names the file and the leg.
 #[test]
 fn jw_og3_without_plate_contact_is_a_clear_error() {
-    use genu_host::forces::{ForcesError, knee_inverse_dynamics};
+    use genu_host::msk::forces::{ForcesError, knee_inverse_dynamics};
     use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
     use genu_host::msk::joint_centre::Side;
     use genu_host::msk::mko::{MkoOptions, solve_trial};
     use genu_host::msk::model::Model;
 
     let c3d = genu_host::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
-    let mut trial = genu_host::c3d::read_c3d(&c3d).unwrap();
+    let mut trial = genu_host::io::c3d::read_c3d(&c3d).unwrap();
     let labels = MarkerLabels::grand_challenge(Side::Right);
     let (pose, _) = reference_from_markers(&trial.markers, &labels, Side::Right).unwrap();
     let model = Model::from_reference(&pose, KneeModel::ContactPoints(LCP)).unwrap();

@@ -9,14 +9,14 @@
 //!    cutoff for the coordinates in its ID.
 //! 3. Ground reaction: `subject01_walk1_grf.xml` says which columns of the `.mot` act on
 //!    `calcn_r` (in the ground); low-passed at the same 6 Hz, CoP and free moment recomputed
-//!    ([`genu_host::osim::external_loads`]); applied at the frames where the raw vertical force
+//!    ([`genu_host::io::osim::external_loads`]); applied at the frames where the raw vertical force
 //!    exceeds 20 N (the right stance, 0.618–1.410 s).
 //! 4. Newton–Euler foot → shank → thigh ([`genu_host::msk::newton_euler::chain_wrenches`]),
 //!    gravity of the model (−9.80665 m/s² along Y), segment inertia of Dumas, Chèze & Verriest
 //!    2007 (male table) scaled to 72.6 kg and the model's segment lengths, or gait2392's own
 //!    scaled bodies (femur, tibia, and talus + calcaneus + toes as the rigid foot).
 //! 5. The knee and hip loads as gait2392's generalised forces
-//!    ([`genu_host::osim::generalised_forces`]): the body frames follow the segments
+//!    ([`genu_host::io::osim::generalised_forces`]): the body frames follow the segments
 //!    (`R_body = R_scs R_scs,refᵀ R_body,ref`, the reference being the model's default pose
 //!    from which path (b) built the segments), the coordinates come from the relative
 //!    orientation of the joint frames, and the knee includes the work of the knee force along
@@ -24,7 +24,15 @@
 
 use std::path::PathBuf;
 
-use genu_host::data::require;
+use genu_host::io::data::require;
+use genu_host::io::osim::external_loads::{filtered_wrenches, read_external_loads, table_rate_hz};
+use genu_host::io::osim::generalised_forces::{
+    child_frame_in_ground, coordinate_values, generalised_forces, parent_frame_in_ground,
+};
+use genu_host::io::osim::kinematics::default_pose;
+use genu_host::io::osim::markers::MarkerSet;
+use genu_host::io::osim::scale::{read_scale_setup, scale_subject};
+use genu_host::io::trc::{MarkerTable, read_trc};
 use genu_host::msk::InertialParameters;
 use genu_host::msk::MskError;
 use genu_host::msk::derivatives::{DerivativeConfig, consistent_derivatives};
@@ -38,14 +46,6 @@ use genu_host::msk::newton_euler::{SegmentMotion, chain_wrenches};
 use genu_host::msk::reference::SegmentKind;
 use genu_host::msk::segment::Q;
 use genu_host::msk::segment_inertia::{Sex, composite, dumas2007, in_scs};
-use genu_host::osim::external_loads::{filtered_wrenches, read_external_loads, table_rate_hz};
-use genu_host::osim::generalised_forces::{
-    child_frame_in_ground, coordinate_values, generalised_forces, parent_frame_in_ground,
-};
-use genu_host::osim::kinematics::default_pose;
-use genu_host::osim::markers::MarkerSet;
-use genu_host::osim::scale::{read_scale_setup, scale_subject};
-use genu_host::trc::{MarkerTable, read_trc};
 use nalgebra::{DVector, Matrix3, Rotation3, Vector3};
 
 const CUTOFF_HZ: f64 = 6.0;
@@ -60,7 +60,7 @@ const MOMENTS: [&str; 4] = [
 /// The walk's model: path (b) with markers placed on the static trial's 1–2 s, weighted by the
 /// scale set-up's marker weights (as OpenSim's MarkerPlacer).
 fn walk_model(
-    model: &genu_host::osim::Model,
+    model: &genu_host::io::osim::Model,
     markers: &MarkerSet,
     weights: &[(String, f64)],
     static_trial: &MarkerTable,
@@ -122,8 +122,8 @@ fn subject01_walk1_moments_agree_with_opensim_inverse_dynamics() {
         return;
     };
     let setup = read_scale_setup(&paths[0]).unwrap();
-    let generic = genu_host::osim::read(&paths[1]).unwrap();
-    let generic_markers = genu_host::osim::markers::read_marker_set(&paths[2]).unwrap();
+    let generic = genu_host::io::osim::read(&paths[1]).unwrap();
+    let generic_markers = genu_host::io::osim::markers::read_marker_set(&paths[2]).unwrap();
     let static_trial = read_trc(&paths[3]).unwrap();
     let walk = read_trc(&paths[4]).unwrap();
     let scaled = scale_subject(&setup, &generic, &generic_markers, &static_trial).unwrap();
@@ -165,7 +165,7 @@ fn subject01_walk1_moments_agree_with_opensim_inverse_dynamics() {
     let loads = read_external_loads(&paths[5]).unwrap();
     let right = loads.on_body("calcn_r").unwrap();
     let grf_path = loads.datafile_path().unwrap();
-    let grf = genu_host::sto::read_sto(&grf_path).unwrap();
+    let grf = genu_host::io::sto::read_sto(&grf_path).unwrap();
     let raw = right.wrenches(&grf, &paths[5], &grf_path).unwrap();
     let grf_rate_hz = table_rate_hz(&grf, &grf_path).unwrap();
     let gravity = Vector3::from(osim.gravity_m_s2);
@@ -255,7 +255,7 @@ fn subject01_walk1_moments_agree_with_opensim_inverse_dynamics() {
 
     let hip = osim.joint("hip_r").unwrap();
     let knee = osim.joint("knee_r").unwrap();
-    let id = genu_host::sto::read_sto(&paths[6]).unwrap();
+    let id = genu_host::io::sto::read_sto(&paths[6]).unwrap();
     let reference: Vec<&[f64]> = MOMENTS.iter().map(|m| id.column(m).unwrap()).collect();
     // OpenSim's tutorial applies the plate data unfiltered: a third run separates that choice.
     let unfiltered = filtered_wrenches(
@@ -312,7 +312,7 @@ fn subject01_walk1_moments_agree_with_opensim_inverse_dynamics() {
             let r_pelvis = body_rotation(qf, pelvis_i, "pelvis");
             let r_femur = body_rotation(qf, thigh_i, "femur_r");
             let r_tibia = body_rotation(qf, shank_i, "tibia_r");
-            let tau = |joint: &genu_host::osim::Joint,
+            let tau = |joint: &genu_host::io::osim::Joint,
                        parent: &Rotation3<f64>,
                        child: &Rotation3<f64>,
                        wrench: &Wrench| {

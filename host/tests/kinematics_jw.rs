@@ -5,8 +5,8 @@
 //! flexion within ±8° (skipped without the data). Run in release: `cargo test --release`.
 
 use genu_core::contact::LCP;
-use genu_host::c3d::read_c3d;
-use genu_host::implant::read_implant_csv;
+use genu_host::io::c3d::read_c3d;
+use genu_host::io::implant::read_implant_csv;
 use genu_host::msk::angles::leg_angles;
 use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
 use genu_host::msk::interpolation::{natural_point, point_m};

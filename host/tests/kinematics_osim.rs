@@ -15,7 +15,7 @@
 //! - `hip_flexion_r` = the first (Z) angle of the Z-X-Y decomposition of `R_pelvisᵀ R_thigh`
 //!   (gait2392's hip: rotations about z, x, y);
 //! - `knee_angle_r` = the first angle of `R_thighᵀ R_shank` about z: OpenSim's sign, **negative
-//!   in flexion**, i.e. `knee_angle_r = −knee flexion` of genu ([`genu_host::pose`]);
+//!   in flexion**, i.e. `knee_angle_r = −knee flexion` of genu ([`genu_host::contact_points::pose`]);
 //! - `ankle_angle_r` = the rotation about gait2392's talocrural axis `a` (in the tibia) of
 //!   `R = R_shankᵀ R_foot`: a universal joint is `R = R_a(θ_a) R_s(θ_s)` with the subtalar axis
 //!   `s` fixed in the foot, so `R s = R_a(θ_a) s` and `θ_a` is the angle about `a` from `s` to
@@ -23,17 +23,17 @@
 
 use std::path::PathBuf;
 
-use genu_host::data::require;
+use genu_host::contact_points::pose::knee_angles_deg;
+use genu_host::io::data::require;
+use genu_host::io::osim::markers::{MarkerSet, read_marker_set};
+use genu_host::io::osim::scale::{read_scale_setup, scale_subject};
+use genu_host::io::trc::{MarkerTable, read_trc};
 use genu_host::msk::from_osim::from_osim;
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::marker_placement::{place_markers, retain_markers};
 use genu_host::msk::mko::{FrameStatus, Kinematics, MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::reference::{ReferencePose, SegmentKind};
-use genu_host::osim::markers::{MarkerSet, read_marker_set};
-use genu_host::osim::scale::{read_scale_setup, scale_subject};
-use genu_host::pose::knee_angles_deg;
-use genu_host::trc::{MarkerTable, read_trc};
 use nalgebra::{DVector, Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 fn data(files: &[&str]) -> Option<Vec<PathBuf>> {
@@ -46,7 +46,7 @@ fn data(files: &[&str]) -> Option<Vec<PathBuf>> {
 /// The model markers the trial sees (in at least one frame), renamed to its labels, and the
 /// reference pose of the leg. DM's static-only markers (knee and ankle) are never seen in gait.
 fn reference(
-    model: &genu_host::osim::Model,
+    model: &genu_host::io::osim::Model,
     set: &MarkerSet,
     trial: &MarkerTable,
 ) -> ReferencePose {
@@ -92,7 +92,7 @@ fn dm_gait_trial_solves_every_frame_through_path_b() {
     ]) else {
         return;
     };
-    let model = genu_host::osim::read(&paths[0]).unwrap();
+    let model = genu_host::io::osim::read(&paths[0]).unwrap();
     let set = read_marker_set(&paths[1]).unwrap();
     let trial = read_trc(&paths[2]).unwrap();
     let pose = reference(&model, &set, &trial);
@@ -171,7 +171,7 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
         return;
     };
     let setup = read_scale_setup(&paths[0]).unwrap();
-    let generic = genu_host::osim::read(&paths[1]).unwrap();
+    let generic = genu_host::io::osim::read(&paths[1]).unwrap();
     let generic_markers = read_marker_set(&paths[2]).unwrap();
     let static_trial = read_trc(&paths[3]).unwrap();
     let scaled = scale_subject(&setup, &generic, &generic_markers, &static_trial).unwrap();
@@ -195,7 +195,7 @@ fn subject01_walk1_angles_agree_with_opensim_inverse_kinematics() {
     let mut pose = placed.reference.clone();
     let walk_seen = walk.seen_labels();
     retain_markers(&mut pose, |l| walk_seen.iter().any(|w| w == l));
-    let ik = genu_host::sto::read_sto(&paths[5]).unwrap();
+    let ik = genu_host::io::sto::read_sto(&paths[5]).unwrap();
     let axis = |joint: &str| {
         let j = scaled.model.joint(joint).unwrap();
         Vector3::from(j.spatial_transform.as_ref().unwrap().rotations[0].axis)
@@ -243,7 +243,7 @@ fn against_opensim(
     msk: &Model,
     kin: &Kinematics,
     walk: &MarkerTable,
-    ik: &genu_host::sto::Table,
+    ik: &genu_host::io::sto::Table,
     a: &Vector3<f64>,
     s: &Vector3<f64>,
 ) -> ([f64; 3], [f64; 3], [f64; 3]) {

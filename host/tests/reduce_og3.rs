@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use genu_core::estimator::DEFAULT_GROUPS;
-use genu_host::bench_qp;
+use genu_host::device::bench_qp;
 
 fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -21,7 +21,7 @@ fn og3_stream_through_the_fitted_model_agrees_with_clarabel() {
     let config_path = fixture("jw-og3-device-config.bin");
     let (summary, notes, seq) =
         bench_qp::run_files(&fixture("jw-og3-stream.csv"), &config_path, 2, |_| {}).unwrap();
-    let config = genu_host::device_config::read::<DEFAULT_GROUPS>(&config_path).unwrap();
+    let config = genu_host::device::config::read::<DEFAULT_GROUPS>(&config_path).unwrap();
     eprintln!("{summary:?} {notes:?}");
     assert!(summary.samples >= 250 && seq.rejected == 0, "{summary:?}");
     assert_eq!(

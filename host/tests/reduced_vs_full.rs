@@ -32,15 +32,15 @@
 
 use genu_core::contact::LCP;
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
-use genu_host::forces::contact::{self, ContactForces, ForcesRun};
-use genu_host::forces::{InverseDynamicsOptions, TrialRun};
-use genu_host::implant::{body_weight_n, read_implant_csv};
+use genu_host::device::qp_reference::solve_reference;
+use genu_host::device::reduce::{self, PriorTerms, Reduction, Weighting};
+use genu_host::io::implant::{body_weight_n, read_implant_csv};
+use genu_host::msk::forces::contact::{self, ContactForces, ForcesRun};
+use genu_host::msk::forces::{InverseDynamicsOptions, TrialRun};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
-use genu_host::qp_reference::solve_reference;
-use genu_host::reduce::{self, PriorTerms, Reduction, Weighting};
-use genu_host::static_opt::StaticOptConfig;
-use genu_host::validate::{CompartmentAgreement, compartments, implant_curves, stance_curves};
+use genu_host::msk::static_opt::StaticOptConfig;
+use genu_host::msk::validate::{CompartmentAgreement, compartments, implant_curves, stance_curves};
 
 /// Per stance frame: time (s), medial and lateral (N).
 type Series = Vec<(f64, f64, f64)>;
@@ -205,7 +205,7 @@ fn rmse_vs_full_on(
 fn vs_implant(
     a: &Series,
     run: &TrialRun,
-    measured: &[genu_host::gait::StanceCurve; 3],
+    measured: &[genu_host::msk::gait::StanceCurve; 3],
     mass_kg: f64,
 ) -> CompartmentAgreement {
     let t: Vec<f64> = a.iter().map(|x| x.0).collect();
@@ -230,7 +230,7 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     let osim = genu_host::data_or_skip!("gait2392/gait2392_thelen2003muscle.osim");
     let options = InverseDynamicsOptions::jw();
     let bw = body_weight_n(options.body_mass_kg);
-    let model = genu_host::osim::read(&osim).unwrap();
+    let model = genu_host::io::osim::read(&osim).unwrap();
     let ForcesRun {
         trial: run,
         leg,
@@ -316,7 +316,7 @@ fn reduced_against_full_and_implant_on_jw_og3() {
         ("E force pooling, load prior (in-sample)", series_e),
     ];
     let config_e = fit_e.config::<DEFAULT_GROUPS>(&LCP, bw_device).unwrap();
-    let committed = genu_host::device_config::read::<DEFAULT_GROUPS>(
+    let committed = genu_host::device::config::read::<DEFAULT_GROUPS>(
         &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../fixtures/jw-og3-device-config.bin"),
     )

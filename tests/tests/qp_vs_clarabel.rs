@@ -23,7 +23,7 @@
 )]
 
 use genu_core::qp::{Problem, Settings, Solution, Solver, Status};
-use genu_host::qp_reference::{ReferenceSolver, solve_reference};
+use genu_host::device::qp_reference::{ReferenceSolver, solve_reference};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 

@@ -18,7 +18,7 @@
 use genu_core::contact::{LCP, Site};
 use genu_core::qp::{Problem, Settings, Solver, Status};
 use genu_core::reduced::{ReducedModel, Sample, stand_in};
-use genu_host::qp_reference::ReferenceSolver;
+use genu_host::device::qp_reference::ReferenceSolver;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 

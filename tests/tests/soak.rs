@@ -15,7 +15,7 @@ use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
 use genu_core::reduced::stand_in;
 use genu_core::wire::{self, CONFIG_CHUNK_LEN, CRC, MAX_FRAME_LEN, Message, MessageAccumulator};
 use genu_firmware_sim::{Clock, Firmware, MemLink, gait};
-use genu_host::link::DeviceOptions;
+use genu_host::device::link::DeviceOptions;
 use nix::time::{ClockId, clock_gettime};
 
 const BODY_WEIGHT_N: f32 = 700.0;

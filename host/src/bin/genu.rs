@@ -17,9 +17,11 @@ mod reduce;
 #[path = "genu/validate.rs"]
 mod validate;
 
-use genu_host::contact::{self, ContactConfig, ContactModel, table};
-use genu_host::mesh::LengthUnit;
-use genu_host::{compare, inspect, plot, pose, stl, trajectory};
+use genu_host::contact_points::contact::{self, ContactConfig, ContactModel, table};
+use genu_host::contact_points::{compare, pose, trajectory};
+use genu_host::io::mesh::LengthUnit;
+use genu_host::io::{inspect, stl};
+use genu_host::plot;
 
 /// genu: knee contact mechanics, from images to an orthosis controller.
 #[derive(Debug, Parser)]
@@ -70,7 +72,7 @@ enum Command {
         #[arg(long, value_name = "CONFIG")]
         config: PathBuf,
         /// Passes over the sequence per solver; the first is a warm-up, not timed.
-        #[arg(long, default_value_t = genu_host::bench_qp::DEFAULT_REPETITIONS)]
+        #[arg(long, default_value_t = genu_host::device::bench_qp::DEFAULT_REPETITIONS)]
         repetitions: usize,
         /// Print one JSON object (stable keys) instead of text.
         #[arg(long)]
@@ -131,8 +133,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json,
             mass_kg,
         } => {
-            let file =
-                file.unwrap_or_else(|| genu_host::data::data_dir().join(inspect::DEFAULT_TRIAL));
+            let file = file
+                .unwrap_or_else(|| genu_host::io::data::data_dir().join(inspect::DEFAULT_TRIAL));
             if let Some(mass) = mass_kg {
                 anyhow::ensure!(
                     mass.is_finite() && mass > 0.0,
@@ -163,9 +165,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => run_bench_qp(&input, &config, repetitions, json),
         Command::Stream(args) => run_stream(&args),
         Command::Device { tick_hz } => {
-            let options = genu_host::link::DeviceOptions::simulated(tick_hz);
-            genu_host::link::run_stdio_device::<genu_core::estimator::DefaultEstimator>(options)
-                .context("cannot start the firmware loop")?;
+            let options = genu_host::device::link::DeviceOptions::simulated(tick_hz);
+            genu_host::device::link::run_stdio_device::<genu_core::estimator::DefaultEstimator>(
+                options,
+            )
+            .context("cannot start the firmware loop")?;
             Ok(())
         }
         Command::Compare { a, b, out } => {
@@ -219,10 +223,10 @@ struct StreamArgs {
 /// `genu stream`: upload, replay, compare; a progress bar while it runs.
 fn run_stream(args: &StreamArgs) -> anyhow::Result<()> {
     use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES};
-    use genu_host::link::{self, Session, StreamOptions, replay};
+    use genu_host::device::link::{self, Session, StreamOptions, replay};
 
-    let samples = genu_host::stream::read(&args.input)?;
-    let config = genu_host::device_config::read::<DEFAULT_GROUPS>(&args.config)?;
+    let samples = genu_host::device::stream::read(&args.input)?;
+    let config = genu_host::device::config::read::<DEFAULT_GROUPS>(&args.config)?;
     let rate_hz = replay::stream_rate_hz(&samples)
         .with_context(|| format!("cannot stream {}", args.input.display()))?;
     let bar = indicatif::ProgressBar::new(samples.len() as u64).with_style(
@@ -281,18 +285,18 @@ fn run_stream(args: &StreamArgs) -> anyhow::Result<()> {
 struct StreamJob<'a> {
     args: &'a StreamArgs,
     config: &'a genu_core::config::DeviceConfig<{ genu_core::estimator::DEFAULT_GROUPS }>,
-    samples: &'a [genu_host::stream::StreamSample],
-    options: &'a genu_host::link::StreamOptions,
+    samples: &'a [genu_host::device::stream::StreamSample],
+    options: &'a genu_host::device::link::StreamOptions,
     bar: &'a indicatif::ProgressBar,
 }
 
 impl StreamJob<'_> {
-    fn run<W: genu_host::link::FrameSink>(
+    fn run<W: genu_host::device::link::FrameSink>(
         &self,
-        session: &mut genu_host::link::Session<W>,
-    ) -> anyhow::Result<genu_host::link::StreamRecord> {
+        session: &mut genu_host::device::link::Session<W>,
+    ) -> anyhow::Result<genu_host::device::link::StreamRecord> {
         let (args, bar) = (self.args, self.bar);
-        genu_host::link::replay::replay(
+        genu_host::device::link::replay::replay(
             session,
             self.config,
             self.samples,
@@ -307,9 +311,9 @@ impl StreamJob<'_> {
 fn stream_serial(
     job: &StreamJob<'_>,
     rate_hz: u32,
-) -> anyhow::Result<(genu_host::link::StreamRecord, u64)> {
+) -> anyhow::Result<(genu_host::device::link::StreamRecord, u64)> {
     use genu_core::estimator::DefaultEstimator;
-    use genu_host::link::{self, DeviceOptions, Session};
+    use genu_host::device::link::{self, DeviceOptions, Session};
     let args = job.args;
     let (host, device) = if args.port == "pty" {
         let (host, device_end) = link::open_pty()?;
@@ -483,7 +487,7 @@ fn run_bench_qp(input: &Path, config: &Path, repetitions: usize, json: bool) -> 
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let (summary, notes, seq) =
-        genu_host::bench_qp::run_files(input, config, repetitions, |label| {
+        genu_host::device::bench_qp::run_files(input, config, repetitions, |label| {
             bar.set_message(label.to_owned());
             bar.inc(1);
         })

@@ -14,7 +14,7 @@
 //! genu's frames: X anterior, Y proximal, Z lateral for a right knee. A `hint` is a rough frame
 //! of the same kind as a frame → mesh isometry (the OpenSim body frame, X anterior, Y up, Z to
 //! the subject's right; for the Grand Challenge implants the implant frame turned by
-//! [`crate::pose::gc::implant_to_genu`]`⁻¹`). It is only used to pick vertices and to supply the
+//! [`crate::contact_points::pose::gc::implant_to_genu`]`⁻¹`). It is only used to pick vertices and to supply the
 //! long axis (Y), which a distal femur or proximal tibia patch cannot give.
 //!
 //! [`Side::Left`] is handled by mirroring: the mesh is mirrored z → −z in the hint frame, the

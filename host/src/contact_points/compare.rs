@@ -5,7 +5,7 @@
 //! - [`compare`] matches the frames of two contact runs by label and gives, per posture and
 //!   compartment, the shift of the tibial contact point (AP `x`, ML `z`) and the change of the
 //!   minimum distance, as `B − A`.
-//! - [`compare_files`] does the same for two contact CSVs ([`crate::contact::table`]).
+//! - [`compare_files`] does the same for two contact CSVs ([`crate::contact_points::contact::table`]).
 //! - [`Comparison::write_csv`] and its `Display` give the table as CSV and as text.
 //!
 //! # Conventions
@@ -19,8 +19,8 @@ use std::fmt;
 use std::io::Write;
 use std::path::Path;
 
-use crate::contact::table::{self, TableError};
-use crate::contact::{Compartment, CompartmentContact, FrameContact};
+use crate::contact_points::contact::table::{self, TableError};
+use crate::contact_points::contact::{Compartment, CompartmentContact, FrameContact};
 
 const MM_PER_M: f64 = 1e3;
 

@@ -31,7 +31,7 @@
 //! `z = 0` of the tibia mesh's frame. Files in other frames (the Grand Challenge implants: X
 //! posterior, Z medial) are turned into these first with [`in_genu_frames`]. The meshes are given in their own bone (or implant) frames;
 //! the pose maps femur coordinates into tibia coordinates. Flexion is positive in flexion
-//! ([`crate::pose::flexion_deg`]).
+//! ([`crate::contact_points::pose::flexion_deg`]).
 
 pub mod config;
 pub mod table;
@@ -41,9 +41,9 @@ use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Point3};
 
-use crate::distance::{Bvh, DistanceError, MeshDistance};
-use crate::mesh::{MeshError, TriMesh};
-use crate::pose::{PoseFrame, PoseSequence, transform_mesh};
+use crate::contact_points::distance::{Bvh, DistanceError, MeshDistance};
+use crate::contact_points::pose::{PoseFrame, PoseSequence, transform_mesh};
+use crate::io::mesh::{MeshError, TriMesh};
 
 pub use config::{ContactConfig, Proximity, Weighting};
 

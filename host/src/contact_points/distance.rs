@@ -31,7 +31,7 @@ pub mod triangle;
 pub use bvh::Bvh;
 pub use triangle::{Feature, Prepared, closest_point_on_triangle};
 
-use crate::mesh::TriMesh;
+use crate::io::mesh::TriMesh;
 use pseudo_normal::PseudoNormals;
 use triangle::distance2;
 
@@ -711,7 +711,7 @@ mod tests {
     #[test]
     fn bvh_equals_brute_force_on_the_real_insert() {
         let path = crate::data_or_skip!("gc6-dm/Tibial_Insert_contact.stl");
-        let m = crate::stl::read_mesh(&path, crate::mesh::LengthUnit::Metre).unwrap();
+        let m = crate::io::stl::read_mesh(&path, crate::io::mesh::LengthUnit::Metre).unwrap();
         assert_eq!(m.triangles.len(), 15_042);
         let bvh = Bvh::new(&m).unwrap();
         let brute = BruteForce::new(&m);
@@ -764,7 +764,7 @@ mod tests {
     #[test]
     fn real_femoral_surface_signs_along_vertex_normals() {
         let path = crate::data_or_skip!("gc6-dm/Femoral_Component_contact.stl");
-        let m = crate::stl::read_mesh(&path, crate::mesh::LengthUnit::Metre).unwrap();
+        let m = crate::io::stl::read_mesh(&path, crate::io::mesh::LengthUnit::Metre).unwrap();
         let bvh = Bvh::new(&m).unwrap();
         // 0.1 mm off each vertex along its (area-weighted) normal: in front is positive, behind
         // negative, and the surface is no farther than the vertex itself.
@@ -786,10 +786,10 @@ mod tests {
         let femur_path = crate::data_or_skip!("gc6-dm/Femoral_Component_contact.stl");
         let insert_path = crate::data_or_skip!("gc6-dm/Tibial_Insert_contact.stl");
         let sto_path = crate::data_or_skip!("gc6-dm/Fluoroscopic_Gait_Data.sto");
-        let metre = crate::mesh::LengthUnit::Metre;
-        let femur = crate::stl::read_mesh(&femur_path, metre).unwrap();
-        let insert = crate::stl::read_mesh(&insert_path, metre).unwrap();
-        let table = crate::sto::read_sto(&sto_path).unwrap();
+        let metre = crate::io::mesh::LengthUnit::Metre;
+        let femur = crate::io::stl::read_mesh(&femur_path, metre).unwrap();
+        let insert = crate::io::stl::read_mesh(&insert_path, metre).unwrap();
+        let table = crate::io::sto::read_sto(&sto_path).unwrap();
         let bvh = Bvh::new(&femur).unwrap();
         for row in [0, 20, 50, 70, 100] {
             let r = table.row(row).unwrap();

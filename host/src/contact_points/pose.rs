@@ -61,9 +61,9 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::mesh::TriMesh;
-use crate::osim::OsimError;
-use crate::sto::StoError;
+use crate::io::mesh::TriMesh;
+use crate::io::osim::OsimError;
+use crate::io::sto::StoError;
 
 pub use csv::{pose_csv_text, read_pose_csv, write_pose_csv};
 pub use opensim::read_opensim_poses;
@@ -332,7 +332,7 @@ pub fn read_poses(path: &Path, joint_model: Option<&Path>) -> Result<PoseSequenc
     if csv::looks_like_pose_csv(&bytes) {
         return csv::parse_pose_csv(&bytes, path);
     }
-    let table = match crate::sto::parse_sto(&bytes, path) {
+    let table = match crate::io::sto::parse_sto(&bytes, path) {
         Ok(table) => table,
         Err(StoError::MissingEndheader { .. }) => {
             return Err(PoseError::UnknownFormat {
@@ -350,7 +350,7 @@ pub fn read_poses(path: &Path, joint_model: Option<&Path>) -> Result<PoseSequenc
         }
         Err(e) => return Err(e.into()),
     };
-    let model = joint_model.map(crate::osim::read).transpose()?;
+    let model = joint_model.map(crate::io::osim::read).transpose()?;
     if gc::is_gc_shaped(&table, model.as_ref()) {
         return gc::from_table(&table, path);
     }

@@ -14,7 +14,7 @@
 //!   ([`SppContact`]: the sphere centre projected onto the plane along the plane normal, in the
 //!   tibia frame, and the same physical point in the femur frame).
 //! - [`trajectory`]: solve a flexion range and fit the twelve least-squares cubics with
-//!   [`crate::trajectory::fit`], the same fit as measured contact points get
+//!   [`crate::contact_points::trajectory::fit`], the same fit as measured contact points get
 //!   ([`SppTrajectory`]: the postures and the fit, whose
 //!   [`genu_core::contact::Trajectory`] is validated). [`SppPose::frame_contact`] gives a
 //!   posture as a [`FrameContact`] for the fit and for [`crate::plot::contact_paths`].
@@ -53,8 +53,8 @@
 #[cfg(test)]
 mod tests;
 
-use crate::contact::{CompartmentContact, FrameContact};
-use crate::trajectory::{FitError, TrajectoryFit};
+use crate::contact_points::contact::{CompartmentContact, FrameContact};
+use crate::contact_points::trajectory::{FitError, TrajectoryFit};
 use nalgebra::{
     Isometry3, Matrix5, Point3, Rotation3, Translation3, UnitQuaternion, Vector3, Vector5,
 };
@@ -558,7 +558,7 @@ impl SppPose {
 
 /// Solves `model` from `min_deg` to `max_deg` every `step_deg` (the end included, the last step
 /// shortened if needed) and fits the twelve least-squares cubics of flexion (radians) with
-/// [`crate::trajectory::fit`]; the fitted range is `min_deg..=max_deg`.
+/// [`crate::contact_points::trajectory::fit`]; the fitted range is `min_deg..=max_deg`.
 pub fn trajectory(
     model: &SppModel,
     min_deg: f64,
@@ -585,7 +585,7 @@ pub fn trajectory(
         .collect();
     let poses = model.solve_path(&flexions_deg)?;
     let frames: Vec<FrameContact> = poses.iter().map(SppPose::frame_contact).collect();
-    let fit = crate::trajectory::fit(&frames)?;
+    let fit = crate::contact_points::trajectory::fit(&frames)?;
     Ok(SppTrajectory { poses, fit })
 }
 

@@ -21,7 +21,7 @@ pub mod file;
 use genu_core::contact::{Axis, Cubic, PointPath, Site, Trajectory};
 use nalgebra::{DMatrix, DVector};
 
-use crate::contact::FrameContact;
+use crate::contact_points::contact::FrameContact;
 
 pub use file::{TrajectoryFile, read_toml, write_toml};
 

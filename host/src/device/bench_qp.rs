@@ -27,8 +27,8 @@ use genu_core::qp::{ActiveSet, Problem, Settings, Solver};
 use genu_core::reduced::ROWS;
 use serde::Serialize;
 
-use crate::qp_reference::{ReferenceError, ReferenceSolver};
-use crate::stream::StreamSample;
+use crate::device::qp_reference::{ReferenceError, ReferenceSolver};
+use crate::device::stream::StreamSample;
 
 /// The default number of passes (the first is not timed).
 pub const DEFAULT_REPETITIONS: usize = 5;
@@ -274,8 +274,8 @@ pub fn run_files(
     repetitions: usize,
     progress: impl FnMut(&str),
 ) -> anyhow::Result<(Summary, Notes, Sequence)> {
-    let stream = crate::stream::read(input)?;
-    let config = crate::device_config::read::<DEFAULT_GROUPS>(config)?;
+    let stream = crate::device::stream::read(input)?;
+    let config = crate::device::config::read::<DEFAULT_GROUPS>(config)?;
     let seq = sequence(&config, &stream)?;
     let (summary, notes) = run(&config, &seq, repetitions, progress)?;
     Ok((summary, notes, seq))
@@ -324,7 +324,7 @@ mod tests {
     use genu_core::reduced::stand_in;
 
     fn gait(n: u32) -> Vec<StreamSample> {
-        crate::stream::synthetic_gait(n, 100, 700.0)
+        crate::device::stream::synthetic_gait(n, 100, 700.0)
     }
 
     #[test]

@@ -27,12 +27,12 @@ use genu_core::reduced::stand_in;
 use genu_core::wire::{estimate_flags, estimate_status};
 use serde::Serialize;
 
-use crate::device_config::{self, DeviceConfigError};
-use crate::fault_injector::{FaultCounts, FaultInjector, FaultRates};
-use crate::link::replay::{self, ReplaySummary};
-use crate::link::{self, DeviceOptions, LinkError, Session, StreamOptions, StreamRecord};
+use crate::device::config::{self as device_config, DeviceConfigError};
+use crate::device::fault_injector::{FaultCounts, FaultInjector, FaultRates};
+use crate::device::link::replay::{self, ReplaySummary};
+use crate::device::link::{self, DeviceOptions, LinkError, Session, StreamOptions, StreamRecord};
+use crate::device::stream::{self, StreamError, StreamSample};
 use crate::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, PlotError, Series, TOTAL_COLOUR};
-use crate::stream::{self, StreamError, StreamSample};
 
 /// The recorded-gait stream fixture (JW og3), in [`fixtures_dir`].
 pub const STREAM_FIXTURE: &str = "jw-og3-stream.csv";
@@ -397,7 +397,7 @@ pub fn write_outputs(
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
     use super::*;
-    use crate::link::EstimateFrame;
+    use crate::device::link::EstimateFrame;
 
     fn frame(seq: u32, total_n: f32, status: u8, flags: u8) -> EstimateFrame {
         EstimateFrame {

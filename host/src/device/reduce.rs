@@ -68,16 +68,16 @@ use nalgebra::{
     DMatrix, DVector, Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
 };
 
-use crate::forces::contact::ContactForces;
+use crate::io::trial::Markers;
+use crate::msk::forces::contact::ContactForces;
 use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
 use crate::msk::joint_centre::{JointCentreError, PelvisMarkers, Side, hip_centre_regression};
-use crate::msk::reference::ReferencePose;
-use crate::msk::{MskError, Q, SegmentParameters};
-use crate::muscle::angles::JointAngles;
-use crate::muscle::{
+use crate::msk::muscle::angles::JointAngles;
+use crate::msk::muscle::{
     BodyMaps, MuscleError, MuscleSet, MusculotendonUnit, PelvisAnchor, SEGMENTS, SegmentLengths,
 };
-use crate::trial::Markers;
+use crate::msk::reference::ReferencePose;
+use crate::msk::{MskError, Q, SegmentParameters};
 
 /// Highest sampled flexion (degrees); the lowest is 0.
 pub const FLEXION_MAX_DEG: f64 = 100.0;
@@ -244,7 +244,7 @@ impl Leg {
     /// `other_hip_m` is the other leg's hip centre in the pose's frame (it sets the pelvis
     /// scale).
     pub fn from_reference(
-        model: &crate::osim::Model,
+        model: &crate::io::osim::Model,
         pose: &ReferencePose,
         other_hip_m: &Vector3<f64>,
     ) -> Result<Self, ReduceError> {
@@ -272,7 +272,7 @@ impl Leg {
     /// pose of `side` and, for the pelvis scale, the other hip centre by the same Harrington
     /// et al. 2007 regression in the same frame.
     pub fn from_markers(
-        model: &crate::osim::Model,
+        model: &crate::io::osim::Model,
         markers: &Markers,
         side: Side,
     ) -> Result<Self, ReduceError> {
@@ -417,7 +417,7 @@ pub enum Weighting {
 
 impl Weighting {
     /// Force weighting from the full model: each unit's mean force (N) over the solved stance
-    /// frames of its static optimisation ([`crate::forces::contact::contact_forces`]), by base
+    /// frames of its static optimisation ([`crate::msk::forces::contact::contact_forces`]), by base
     /// name (`side`'s suffix removed).
     ///
     /// Why: a group's line of action should be where its members' force actually acts in
@@ -427,10 +427,10 @@ impl Weighting {
     /// the group's line. Zeighami et al. 2018 and Moissenet et al. 2014 do not publish how
     /// they pool; this is genu's choice. `None` when no frame solved.
     pub fn mean_stance_forces(
-        forces: &crate::forces::contact::ContactForces,
+        forces: &crate::msk::forces::contact::ContactForces,
         side: Side,
     ) -> Option<Self> {
-        let sfx = crate::muscle::scaling::suffix(side);
+        let sfx = crate::msk::muscle::scaling::suffix(side);
         let mut sum = vec![0.0; forces.muscles.len()];
         let mut n = 0usize;
         for (_, s) in forces.solved() {
@@ -568,7 +568,7 @@ type PriorRow = ([f64; PRIOR_TERMS], Vec<f64>);
 fn prior_rows(
     groups: &[GroupFit],
     full: &ContactForces,
-    stream: &[crate::stream::StreamSample],
+    stream: &[crate::device::stream::StreamSample],
     body_weight_n: f32,
 ) -> Result<Vec<PriorRow>, ReduceError> {
     let members = groups
@@ -655,7 +655,7 @@ pub fn reduce(
         return Err(e.clone().into());
     }
     let side = leg.muscles.side;
-    let sfx = crate::muscle::scaling::suffix(side);
+    let sfx = crate::msk::muscle::scaling::suffix(side);
     // Every knee-crossing unit must be in a group.
     for u in leg.muscles.units.iter().filter(|u| crosses_knee(u)) {
         let in_group = specs
@@ -799,7 +799,7 @@ impl Reduction {
     pub fn fit_prior(
         &mut self,
         full: &ContactForces,
-        stream: &[crate::stream::StreamSample],
+        stream: &[crate::device::stream::StreamSample],
         body_weight_n: f32,
         terms: PriorTerms,
         fit_on: impl Fn(usize) -> bool,
@@ -894,7 +894,7 @@ impl Reduction {
     }
 
     /// The device configuration: `trajectory`, this model and [`Limits::DEFAULT`],
-    /// `config_version` 1. Not validated here ([`crate::device_config::write`] does).
+    /// `config_version` 1. Not validated here ([`crate::device::config::write`] does).
     pub fn config<const K: usize>(
         &self,
         trajectory: &Trajectory,

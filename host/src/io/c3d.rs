@@ -16,7 +16,7 @@
 //!
 //! # Conversions
 //! - Lab frame: the file's own, not rotated (JW: Vicon, Z up, millimetres in the file).
-//! - Time: frame `f` is at `(f − 1) / rate` (see [`crate::trial`]); event times are the file's
+//! - Time: frame `f` is at `(f − 1) / rate` (see [`crate::io::trial`]); event times are the file's
 //!   EVENT:TIMES (minutes · 60 + seconds), which use the same origin.
 //! - Marker coordinates, plate corners and ORIGIN: POINT:UNITS (`mm`, `cm`, `m`) to metres. A
 //!   marker sample is missing (`NaN`) when its residual word is negative, or when it is exactly
@@ -33,7 +33,7 @@
 mod plates;
 mod raw;
 
-use crate::trial::{Analog, Event, ForcePlate, Markers, Trial};
+use crate::io::trial::{Analog, Event, ForcePlate, Markers, Trial};
 use raw::{Header, HeaderFault, Parameters};
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
@@ -924,7 +924,7 @@ mod tests {
         let _ = t.plates[1].frames(&t.analog, DEFAULT_COP_THRESHOLD);
     }
 
-    const DEFAULT_COP_THRESHOLD: f64 = crate::trial::DEFAULT_COP_THRESHOLD_N;
+    const DEFAULT_COP_THRESHOLD: f64 = crate::io::trial::DEFAULT_COP_THRESHOLD_N;
 
     #[test]
     fn truncated_copies_fail_naming_the_file() {

@@ -54,7 +54,7 @@ pub fn require(who: &str, relative: &str) -> Option<PathBuf> {
 #[macro_export]
 macro_rules! data_or_skip {
     ($relative:expr) => {
-        match $crate::data::require(module_path!(), $relative) {
+        match $crate::io::data::require(module_path!(), $relative) {
             Some(path) => path,
             None => return,
         }

@@ -23,7 +23,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::sto::text_lines;
+use crate::io::sto::text_lines;
 
 /// Newtons per pound-force, as given in the data README (the exact value is 4.4482216152605).
 pub const N_PER_LBF: f64 = 4.4482216;
@@ -321,7 +321,7 @@ mod tests {
 
     #[test]
     fn gc4_peak_is_about_1600_n_and_2_45_bw() {
-        let Some(path) = crate::data::require(module_path!(), FILE) else {
+        let Some(path) = crate::io::data::require(module_path!(), FILE) else {
             return;
         };
         let f = read_implant_csv(&path).unwrap();
@@ -338,7 +338,7 @@ mod tests {
 
     #[test]
     fn gc4_medial_plus_lateral_is_total() {
-        let Some(path) = crate::data::require(module_path!(), FILE) else {
+        let Some(path) = crate::io::data::require(module_path!(), FILE) else {
             return;
         };
         let f = read_implant_csv(&path).unwrap();
@@ -351,7 +351,7 @@ mod tests {
 
     #[test]
     fn gc4_time_base_is_the_c3d_trial() {
-        let Some(path) = crate::data::require(module_path!(), FILE) else {
+        let Some(path) = crate::io::data::require(module_path!(), FILE) else {
             return;
         };
         let f = read_implant_csv(&path).unwrap();
@@ -400,7 +400,7 @@ mod tests {
 
     #[test]
     fn corrupted_copies_error_with_line_or_parse() {
-        let Some(path) = crate::data::require(module_path!(), FILE) else {
+        let Some(path) = crate::io::data::require(module_path!(), FILE) else {
             return;
         };
         let bytes = std::fs::read(&path).unwrap();

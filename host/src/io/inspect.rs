@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::mesh::LengthUnit;
-use crate::{c3d, implant, osim, stl, sto, trc};
+use crate::io::mesh::LengthUnit;
+use crate::io::{c3d, implant, osim, stl, sto, trc};
 
 /// The trial `genu inspect` summarises when given no file, relative to the data directory.
 pub const DEFAULT_TRIAL: &str = "gc4-jw/jw_ngait_og3.c3d";

@@ -25,8 +25,8 @@ mod ascii;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::mesh::weld::{self, WeldError};
-use crate::mesh::{LengthUnit, MeshError, MeshReport, TriMesh};
+use crate::io::mesh::weld::{self, WeldError};
+use crate::io::mesh::{LengthUnit, MeshError, MeshReport, TriMesh};
 
 /// Binary STL: header bytes.
 const HEADER_BYTES: usize = 80;

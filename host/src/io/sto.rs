@@ -535,7 +535,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn read(relative: &str) -> Option<Table> {
-        let path = crate::data::require(module_path!(), relative)?;
+        let path = crate::io::data::require(module_path!(), relative)?;
         Some(read_sto(&path).unwrap())
     }
 
@@ -844,7 +844,8 @@ mod tests {
 
     #[test]
     fn corrupted_real_table_never_panics() {
-        let Some(path) = crate::data::require(module_path!(), "gc6-dm/Fluoroscopic_Gait_Data.sto")
+        let Some(path) =
+            crate::io::data::require(module_path!(), "gc6-dm/Fluoroscopic_Gait_Data.sto")
         else {
             return;
         };

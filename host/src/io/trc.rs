@@ -33,7 +33,7 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::sto::{text_lines, write_number};
+use crate::io::sto::{text_lines, write_number};
 
 /// Errors reading or writing a TRC file. Each names the file and, when parsing, the line.
 #[derive(Debug, thiserror::Error)]
@@ -221,9 +221,9 @@ impl MarkerTable {
             .collect())
     }
 
-    /// The table as a trial's [`crate::trial::Markers`] (metres; a missing sample stays NaN).
-    pub fn markers(&self) -> Result<crate::trial::Markers, TrcError> {
-        Ok(crate::trial::Markers {
+    /// The table as a trial's [`crate::io::trial::Markers`] (metres; a missing sample stays NaN).
+    pub fn markers(&self) -> Result<crate::io::trial::Markers, TrcError> {
+        Ok(crate::io::trial::Markers {
             labels: self.labels.clone(),
             rate_hz: self.rate_hz,
             frame_count: self.n_frames(),
@@ -561,7 +561,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn read(relative: &str) -> Option<MarkerTable> {
-        let path = crate::data::require(module_path!(), relative)?;
+        let path = crate::io::data::require(module_path!(), relative)?;
         Some(read_trc(&path).unwrap())
     }
 
@@ -629,7 +629,8 @@ mod tests {
 
     #[test]
     fn dm_markers_120_hz_mm_with_zero_gaps() {
-        let Some(path) = crate::data::require(module_path!(), "gc6-dm/DM_ngait_og1_new.trc") else {
+        let Some(path) = crate::io::data::require(module_path!(), "gc6-dm/DM_ngait_og1_new.trc")
+        else {
             return;
         };
         let t = read_trc(&path).unwrap();
@@ -836,7 +837,7 @@ mod tests {
 
     #[test]
     fn truncated_real_file_errors_unless_cut_in_the_last_row() {
-        let Some(path) = crate::data::require(module_path!(), "gait2392/subject01_walk1.trc")
+        let Some(path) = crate::io::data::require(module_path!(), "gait2392/subject01_walk1.trc")
         else {
             return;
         };
@@ -868,7 +869,7 @@ mod tests {
 
     #[test]
     fn bit_flipped_real_file_errors_or_parses_but_never_panics() {
-        let Some(path) = crate::data::require(module_path!(), "gait2392/subject01_walk1.trc")
+        let Some(path) = crate::io::data::require(module_path!(), "gait2392/subject01_walk1.trc")
         else {
             return;
         };

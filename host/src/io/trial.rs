@@ -1,5 +1,5 @@
 //! genu's own motion-capture trial: markers, analog channels, force plates and events, as plain
-//! data in SI units, independent of any file format (the C3D reader in [`crate::c3d`] fills it).
+//! data in SI units, independent of any file format (the C3D reader in [`crate::io::c3d`] fills it).
 //!
 //! # Tour
 //! - [`Trial`]: everything recorded in one trial, with its time span.

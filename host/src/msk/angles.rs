@@ -2,7 +2,7 @@
 //! [`Q::frame`](super::Q::frame).
 //!
 //! Every joint uses the Z-X-Y (Grood & Suntay / ISB) decomposition of the proximal → distal
-//! rotation, the knee convention of [`crate::pose::knee_angles_deg`]: the first angle about the
+//! rotation, the knee convention of [`crate::contact_points::pose::knee_angles_deg`]: the first angle about the
 //! proximal SCS Z axis (medio-lateral), the second about the floating X axis, the third about the
 //! distal Y axis (long axis). Signs, both legs:
 //! - **knee** (thigh → shank): flexion positive; adduction (varus) positive; tibial internal
@@ -21,7 +21,7 @@ use nalgebra::{DVector, Isometry3};
 
 use super::joint_centre::Side;
 use super::model::{Model, ModelError};
-use crate::pose::knee_angles_deg;
+use crate::contact_points::pose::knee_angles_deg;
 
 /// The three angles of one joint (degrees; signs in the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

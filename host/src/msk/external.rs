@@ -29,7 +29,7 @@
 //! centre (both linear in the channels, and continuous through heel strike and toe off, unlike
 //! the centre of pressure) with the markers' zero-lag Butterworth, then recomputes the centre
 //! of pressure and the free moment from the filtered wrench
-//! ([`crate::trial::PlateSample::from_wrench`]).
+//! ([`crate::io::trial::PlateSample::from_wrench`]).
 
 use nalgebra::{SVector, Vector3};
 
@@ -37,7 +37,7 @@ use super::MskError;
 use super::interpolation::{natural_point, point_matrix};
 use super::segment::Q;
 use crate::filter::{FilterError, low_pass};
-use crate::trial::PlateSample;
+use crate::io::trial::PlateSample;
 
 /// Errors filtering a ground reaction.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -55,7 +55,7 @@ pub enum GroundReactionError {
 /// The plate's ground reaction per frame, low-passed at `cutoff_hz` (`None`: unfiltered) and
 /// turned into wrenches (module docs): `None` at frames whose filtered normal force is at or
 /// below `min_normal_force_n`. `up` and `centre_m` are the plate's
-/// ([`crate::trial::ForcePlate::up`], [`crate::trial::ForcePlate::centre_m`]).
+/// ([`crate::io::trial::ForcePlate::up`], [`crate::io::trial::ForcePlate::centre_m`]).
 pub fn filtered_ground_reaction(
     samples: &[PlateSample],
     up: [f64; 3],
@@ -285,7 +285,7 @@ mod tests {
     #[test]
     fn jw_plate_2_filtered_reaction() {
         let c3d = crate::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
-        let trial = crate::c3d::read_c3d(&c3d).unwrap();
+        let trial = crate::io::c3d::read_c3d(&c3d).unwrap();
         let plate = &trial.plates[1];
         let samples = plate.frames(&trial.analog, 20.0);
         let w = filtered_ground_reaction(

@@ -38,7 +38,7 @@ use super::joint_centre::{
     pelvis_frame, sara,
 };
 use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
-use crate::trial::Markers;
+use crate::io::trial::Markers;
 
 /// The labels path (a) needs.
 #[derive(Debug, Clone, PartialEq)]

@@ -2,7 +2,7 @@
 //! marker set, in the model's default pose.
 //!
 //! The body frames are placed in the ground at the coordinates' default values
-//! ([`crate::osim::kinematics::default_pose`]); the model markers follow their bodies. In
+//! ([`crate::io::osim::kinematics::default_pose`]); the model markers follow their bodies. In
 //! OpenSim's frames (X anterior, Y up, Z to the right in the default pose of gait2392 and DM) the
 //! segments are ([`SegmentGeometry`], `v = r_P − r_D`):
 //!
@@ -38,15 +38,15 @@
 //!   rigid body. The patella, which moves on the femur with the knee (DM's `pf_r`), is left out,
 //!   as are the pelvis's other bodies and the markers on the ground, the trunk, the arms and
 //!   the other leg. Their labels are the marker
-//!   names: rename them to the trial's first ([`crate::osim::markers::MarkerSet::matched_to`]).
+//!   names: rename them to the trial's first ([`crate::io::osim::markers::MarkerSet::matched_to`]).
 
 use nalgebra::Vector3;
 
 use super::joint_centre::Side;
 use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
-use crate::osim::kinematics::{BodyPoses, KinematicsError, default_pose};
-use crate::osim::markers::MarkerSet;
-use crate::osim::{Function, Joint, Model};
+use crate::io::osim::kinematics::{BodyPoses, KinematicsError, default_pose};
+use crate::io::osim::markers::MarkerSet;
+use crate::io::osim::{Function, Joint, Model};
 
 /// Why a model and marker set gave no reference pose.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -10,9 +10,9 @@
 //!   between the stance start and end times.
 //! - pk1 is the maximum over `[0, 50] %`, pk2 over `[50, 100] %` (the 50 % sample belongs to both).
 //! - Impulse: trapezoidal integral of the force over the stance time (N·s; in BW·s divided by
-//!   the body weight `m g`, [`crate::implant::body_weight_n`]).
+//!   the body weight `m g`, [`crate::io::implant::body_weight_n`]).
 
-use crate::implant::body_weight_n;
+use crate::io::implant::body_weight_n;
 
 /// Plate force threshold of stance (N), as in the issue.
 pub const STANCE_THRESHOLD_N: f64 = 20.0;
@@ -283,9 +283,9 @@ mod jw {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
-    use crate::c3d::read_c3d;
     use crate::data_or_skip;
-    use crate::implant::read_implant_csv;
+    use crate::io::c3d::read_c3d;
+    use crate::io::implant::read_implant_csv;
 
     /// JW's body mass (data README).
     const JW_MASS_KG: f64 = 66.7;

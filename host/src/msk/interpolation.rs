@@ -237,8 +237,8 @@ mod tests {
     /// frame: `r_P` = heel, `r_D` = toe, `w` = medial-to-lateral toe markers, `u = v × w` (so
     /// β = γ = π/2), and the trajectory of the mid-foot superior marker.
     fn jw_right_foot() -> Option<(Vec<Q>, Vec<Vector3<f64>>)> {
-        let path = crate::data::require(module_path!(), "gc4-jw/jw_ngait_og3.c3d")?;
-        let trial = crate::c3d::read_c3d(&path).unwrap();
+        let path = crate::io::data::require(module_path!(), "gc4-jw/jw_ngait_og3.c3d")?;
+        let trial = crate::io::c3d::read_c3d(&path).unwrap();
         let markers = &trial.markers;
         let at = |label: &str, f: usize| {
             let p = markers.get(f, markers.index_of(label).unwrap());

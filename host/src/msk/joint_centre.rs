@@ -989,7 +989,7 @@ mod tests {
 
     // ---- Real data: JW's overground gait (no static trial, so functional methods only) ----
 
-    use crate::trial::Trial;
+    use crate::io::trial::Trial;
 
     const JW: &str = "gc4-jw/jw_ngait_og3.c3d";
     const PELVIS: [&str; 5] = ["RAsis", "LAsis", "RPsis", "LPsis", "Sacral"];
@@ -1024,7 +1024,7 @@ mod tests {
     #[test]
     fn jw_labels_and_usable_methods() {
         let path = crate::data_or_skip!(JW);
-        let trial = crate::c3d::read_c3d(&path).unwrap();
+        let trial = crate::io::c3d::read_c3d(&path).unwrap();
         eprintln!(
             "{} labels: {:?}",
             trial.markers.marker_count(),
@@ -1044,7 +1044,7 @@ mod tests {
     #[test]
     fn jw_hip_centre_by_score() {
         let path = crate::data_or_skip!(JW);
-        let trial = crate::c3d::read_c3d(&path).unwrap();
+        let trial = crate::io::c3d::read_c3d(&path).unwrap();
         let paired = paired_frames(&cluster(&trial, &PELVIS), &cluster(&trial, &R_THIGH));
         let r = score(&paired.a, &paired.b).unwrap();
         let sacral = marker(&trial, "Sacral");
@@ -1095,7 +1095,7 @@ mod tests {
     #[test]
     fn jw_knee_axis_by_sara() {
         let path = crate::data_or_skip!(JW);
-        let trial = crate::c3d::read_c3d(&path).unwrap();
+        let trial = crate::io::c3d::read_c3d(&path).unwrap();
         let paired = paired_frames(&cluster(&trial, &R_THIGH), &cluster(&trial, &R_SHANK));
         let r = sara(&paired.a, &paired.b).unwrap();
         // Lab: Z up; progression from the sacrum's displacement over the trial.

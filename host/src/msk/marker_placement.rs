@@ -11,7 +11,7 @@
 //!    reference configuration by its segment: `r ← F_i,ref · F_i⁻¹ · r_static`.
 //!
 //! The weights decide the static pose: OpenSim's set-up files
-//! ([`crate::osim::scale::ScaleSetup::marker_weights`]) weigh bony landmarks 1000 times more
+//! ([`crate::io::osim::scale::ScaleSetup::marker_weights`]) weigh bony landmarks 1000 times more
 //! than cluster markers, so the pose follows the landmarks, where the model's author placed
 //! the joints relative to them, and the clusters are moved to fit it. With equal weights the
 //! pose is a least-squares compromise over all markers. Segment geometry and joint centres are
@@ -24,7 +24,7 @@ use nalgebra::{Point3, Vector3};
 use super::mko::{MkoError, MkoOptions, solve_trial};
 use super::model::{KneeModel, Model, ModelError};
 use super::reference::ReferencePose;
-use crate::trial::Markers;
+use crate::io::trial::Markers;
 
 /// Why markers could not be placed.
 #[derive(Debug, thiserror::Error)]
@@ -168,16 +168,17 @@ pub fn retain_markers(reference: &mut ReferencePose, keep: impl Fn(&str) -> bool
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
+    use crate::io::osim::markers::read_marker_set;
     use crate::msk::from_osim::from_osim;
     use crate::msk::joint_centre::Side;
-    use crate::osim::markers::read_marker_set;
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
     /// gait2392's right leg, and a "static trial" of its own markers moved rigidly (the whole
     /// subject stands elsewhere), each marker then displaced by `offset(i)`.
     fn setup(offset: impl Fn(usize) -> Vector3<f64>) -> Option<(ReferencePose, Markers)> {
-        let model = crate::osim::read(data_or_skip_opt("gait2392/gait2392_thelen2003muscle.osim")?)
-            .unwrap();
+        let model =
+            crate::io::osim::read(data_or_skip_opt("gait2392/gait2392_thelen2003muscle.osim")?)
+                .unwrap();
         let set =
             read_marker_set(data_or_skip_opt("gait2392/gait2392_Scale_MarkerSet.xml")?).unwrap();
         let reference = from_osim(&model, &set, Side::Right).unwrap();
@@ -205,7 +206,7 @@ mod tests {
     }
 
     fn data_or_skip_opt(relative: &str) -> Option<std::path::PathBuf> {
-        crate::data::require(module_path!(), relative)
+        crate::io::data::require(module_path!(), relative)
     }
 
     #[test]

@@ -40,7 +40,7 @@ use nalgebra::{DMatrix, DVector, Dyn, LU, Vector3};
 
 use super::model::{ConstraintSet, Model, ModelError};
 use super::segment;
-use crate::trial::Markers;
+use crate::io::trial::Markers;
 
 /// Solver settings.
 #[derive(Debug, Clone, Copy, PartialEq)]

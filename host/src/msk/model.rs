@@ -43,7 +43,7 @@ use super::joint::{self, Attached, Joint, SphereOnPlane};
 use super::joint_centre::{Side, rigid_fit};
 use super::reference::{ReferencePose, SegmentKind};
 use super::segment::{self, Q, SegmentParameters};
-use crate::spp::{SppError, SppGeometry, SppModel};
+use crate::contact_points::spp::{SppError, SppGeometry, SppModel};
 
 /// The segments of a one-leg model, in coordinate order.
 pub const SEGMENTS: [SegmentKind; 4] = [
@@ -406,7 +406,7 @@ impl Model {
     }
 
     /// Sets the weights of the markers named in `weights` (label, weight), e.g. a set-up file's
-    /// `<IKMarkerTask>`s ([`crate::osim::scale::ScaleSetup::marker_weights`]). Labels the model
+    /// `<IKMarkerTask>`s ([`crate::io::osim::scale::ScaleSetup::marker_weights`]). Labels the model
     /// does not have are ignored (set-ups list the whole body's markers); the others keep their
     /// weight. Every weight given must be finite and > 0, or nothing is changed and the error
     /// names the first bad one.
@@ -567,14 +567,16 @@ impl Model {
     }
 
     /// Knee flexion (rad, positive in flexion): the first ZXY angle of the thigh → shank
-    /// rotation of the segment frames ([`crate::pose::knee_angles_deg`]).
+    /// rotation of the segment frames ([`crate::contact_points::pose::knee_angles_deg`]).
     pub fn knee_flexion_rad(&self, q: &DVector<f64>) -> Result<f64, ModelError> {
         let thigh = self.segment_frame(q, 1)?;
         let shank = self.segment_frame(q, 2)?;
         let femur_to_tibia = shank.inverse() * thigh;
-        Ok(crate::pose::knee_angles_deg(&femur_to_tibia)
-            .flexion_deg
-            .to_radians())
+        Ok(
+            crate::contact_points::pose::knee_angles_deg(&femur_to_tibia)
+                .flexion_deg
+                .to_radians(),
+        )
     }
 }
 
@@ -600,7 +602,7 @@ fn spp_joint(params: &[SegmentParameters], side: Side) -> Result<Joint, ModelErr
         |p: [f64; 3]| Attached::new(shank, params[shank].b_inv() * sided(p, side).normalize());
     let [r_med, r_lat] = spp.radii_m();
     let [l_acl, l_pcl, l_mcl] = spp.ligament_lengths_m();
-    let condyle = |c: &crate::spp::Condyle, radius_m| SphereOnPlane {
+    let condyle = |c: &crate::contact_points::spp::Condyle, radius_m| SphereOnPlane {
         centre: femur(c.sphere_centre_femur_m),
         plane_point: tibia(c.plane_point_tibia_m),
         normal: normal(c.plane_normal_tibia),

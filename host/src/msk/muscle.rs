@@ -38,9 +38,9 @@ pub use angles::JointAngle;
 pub use path::{MusclePoint, MusculotendonUnit, PointLocation};
 pub use scaling::{BodyMap, BodyMaps, PelvisAnchor, SegmentLengths};
 
+use crate::io::osim::Model;
 use crate::msk::joint_centre::Side;
 use crate::msk::{MskError, Q, SegmentParameters};
-use crate::osim::Model;
 
 /// Segments of the muscle model, in [`Q`] order.
 pub const SEGMENTS: usize = 4;

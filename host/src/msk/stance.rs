@@ -2,13 +2,13 @@
 //! (CoP) and the foot markers.
 //!
 //! For every plate, the loaded frames are those whose normal force exceeds the threshold
-//! ([`crate::trial::DEFAULT_COP_THRESHOLD_N`], 20 N); the longest run of consecutive loaded
+//! ([`crate::io::trial::DEFAULT_COP_THRESHOLD_N`], 20 N); the longest run of consecutive loaded
 //! frames is that plate's contact. The plate belongs to the leg whose foot markers are nearest
 //! the CoP over the run (mean horizontal distance from the CoP to the centroid of the visible
 //! foot markers, lab X and Y, Z up as in the C3D files genu reads), provided it is within
 //! [`MAX_COP_DISTANCE_M`]. The leg's stance is the contact of its nearest plate.
 
-use crate::trial::Trial;
+use crate::io::trial::Trial;
 
 /// Largest mean horizontal distance (m) between the CoP and the foot-marker centroid for a plate
 /// contact to count as that foot's: half a foot length.
@@ -107,7 +107,7 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
-    use crate::trial::DEFAULT_COP_THRESHOLD_N;
+    use crate::io::trial::DEFAULT_COP_THRESHOLD_N;
 
     #[test]
     fn longest_run_picks_the_longest() {
@@ -124,7 +124,7 @@ mod tests {
     #[test]
     fn jw_right_foot_on_plate_2_left_on_plate_1() {
         let path = crate::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
-        let trial = crate::c3d::read_c3d(&path).unwrap();
+        let trial = crate::io::c3d::read_c3d(&path).unwrap();
         let foot = |s: &str| {
             [
                 "Heel",

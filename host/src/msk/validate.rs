@@ -1,15 +1,15 @@
 //! Agreement between a predicted and a measured curve over stance (e.g. medial contact force
 //! against the instrumented implant): RMSE in N and body weights, R², and peak errors.
 //!
-//! # Definitions (both curves on the same 0–100 % grid, [`crate::gait::StanceCurve`])
+//! # Definitions (both curves on the same 0–100 % grid, [`crate::msk::gait::StanceCurve`])
 //! - `rmse_n = √(mean (p − m)²)`; `rmse_bw = rmse_n / (m_body g)`.
 //! - `r2`: the square of Pearson's correlation between `p` and `m`, as reported in the Grand
 //!   Challenge (Kinney et al. 2013); it is blind to offsets and gains, hence also
 //!   `determination = 1 − Σ(p − m)² / Σ(m − m̄)²`, which is not.
 //! - `pk1_error_pct = 100 (pk1_p − pk1_m) / pk1_m`, likewise pk2 (positive: overestimate).
 
-use crate::gait::{GaitError, StanceCurve};
-use crate::implant::{ImplantForces, body_weight_n};
+use crate::io::implant::{ImplantForces, body_weight_n};
+use crate::msk::gait::{GaitError, StanceCurve};
 
 /// Medial, lateral and total, in that order.
 pub const COMPARTMENTS: [&str; 3] = ["medial", "lateral", "total"];

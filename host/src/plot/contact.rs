@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use super::{
     CONTACT_SIZE_PX, DrawResult, Figure, PlotError, format_of, padded, render, tick, viridis,
 };
-use crate::contact::FrameContact;
+use crate::contact_points::contact::FrameContact;
 
 /// What the colour of a contact point shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

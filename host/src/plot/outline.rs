@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::mesh::TriMesh;
+use crate::io::mesh::TriMesh;
 
 /// A triangle belongs to the articular (plateau) surface when its unit normal, in the tibia
 /// frame, has a proximal (+Y) component of at least this: within 60° of proximal. That keeps

@@ -5,8 +5,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::*;
-use crate::contact::{CompartmentContact, FrameContact};
-use crate::mesh::TriMesh;
+use crate::contact_points::contact::{CompartmentContact, FrameContact};
+use crate::io::mesh::TriMesh;
 
 fn compartment(x_m: f64, z_m: f64) -> CompartmentContact {
     CompartmentContact {
@@ -495,10 +495,11 @@ fn dm_insert_outline_bounds_the_articular_surface_and_plots() {
     let tibia = crate::data_or_skip!("gc6-dm/Tibial_Insert_contact.stl");
     let femur = crate::data_or_skip!("gc6-dm/Femoral_Component_contact.stl");
     let poses = crate::data_or_skip!("gc6-dm/Fluoroscopic_Gait_Data.sto");
-    let read = |p: &Path| crate::stl::read_mesh(p, crate::mesh::LengthUnit::Metre).unwrap();
-    let seq = crate::pose::read_poses(&poses, None).unwrap();
+    let read = |p: &Path| crate::io::stl::read_mesh(p, crate::io::mesh::LengthUnit::Metre).unwrap();
+    let seq = crate::contact_points::pose::read_poses(&poses, None).unwrap();
     // The implant frames are not genu's (X posterior, Z medial): move everything into genu's.
-    let (femur, tibia, seq) = crate::contact::in_genu_frames(&read(&femur), &read(&tibia), &seq);
+    let (femur, tibia, seq) =
+        crate::contact_points::contact::in_genu_frames(&read(&femur), &read(&tibia), &seq);
     let outline = plateau_outline(&tibia, &Isometry3::identity());
 
     // Oracles: the hull's bounding box is that of the proximal-facing triangles' corners, and
@@ -538,10 +539,10 @@ fn dm_insert_outline_bounds_the_articular_surface_and_plots() {
         projected_m2 * 1e6
     );
 
-    let model = crate::contact::ContactModel::new(
+    let model = crate::contact_points::contact::ContactModel::new(
         &femur,
         &tibia,
-        &crate::contact::ContactConfig::default(),
+        &crate::contact_points::contact::ContactConfig::default(),
     )
     .unwrap();
     let frames: Vec<FrameContact> = seq.frames.iter().map(|p| model.frame(p).unwrap()).collect();

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use genu_host::demo::{self, DemoInputs, DemoOptions};
+use genu_host::device::demo::{self, DemoInputs, DemoOptions};
 
 /// The arguments of `genu demo`.
 #[derive(Debug, clap::Args)]
@@ -32,7 +32,7 @@ pub struct DemoArgs {
 #[derive(serde::Serialize)]
 struct Json<'a> {
     #[serde(flatten)]
-    summary: genu_host::link::replay::ReplaySummary,
+    summary: genu_host::device::link::replay::ReplaySummary,
     #[serde(flatten)]
     peaks: demo::PeaksBw,
     body_weight_n: f32,

@@ -1,5 +1,5 @@
 //! `genu forces`: the medial and lateral knee contact forces of a gait trial over stance by
-//! static optimisation (`genu_host::forces::contact`: kinematics path (a), consistent
+//! static optimisation (`genu_host::msk::forces::contact`: kinematics path (a), consistent
 //! derivatives, the stance plate's filtered ground reaction, Dumas 2007 inertia, gait2392
 //! muscles, clarabel), as `<stem>_forces.csv` / `.sto` (names fixed by issue 5) and the muscle
 //! forces as `<stem>_muscle_forces.sto`; the knee loads of the inverse dynamics
@@ -9,12 +9,12 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use genu_host::forces::contact::{self, ForcesRun};
-use genu_host::forces::inverse_dynamics::{InverseDynamicsOptions, JW_BODY_MASS_KG};
-use genu_host::implant::body_weight_n;
+use genu_host::io::implant::body_weight_n;
+use genu_host::io::sto::{Table, write_sto};
+use genu_host::msk::forces::contact::{self, ForcesRun};
+use genu_host::msk::forces::inverse_dynamics::{InverseDynamicsOptions, JW_BODY_MASS_KG};
 use genu_host::msk::joint_centre::Side;
-use genu_host::static_opt::StaticOptConfig;
-use genu_host::sto::{Table, write_sto};
+use genu_host::msk::static_opt::StaticOptConfig;
 
 use crate::kinematics::{KneeChoice, SideChoice, knee_model};
 
@@ -93,12 +93,12 @@ impl ModelArgs {
     }
 
     /// The muscle model.
-    pub fn osim(&self) -> Result<genu_host::osim::Model> {
+    pub fn osim(&self) -> Result<genu_host::io::osim::Model> {
         let path = self
             .osim
             .clone()
-            .unwrap_or_else(|| genu_host::data::data_dir().join(DEFAULT_OSIM));
-        genu_host::osim::read(&path)
+            .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_OSIM));
+        genu_host::io::osim::read(&path)
             .with_context(|| format!("cannot read the muscle model {}", path.display()))
     }
 }
@@ -109,7 +109,7 @@ pub fn run_pipeline(
     trial: &std::path::Path,
     knee: KneeChoice,
     model: &ModelArgs,
-    osim: &genu_host::osim::Model,
+    osim: &genu_host::io::osim::Model,
 ) -> Result<ForcesRun> {
     let knee_model = knee_model(knee, model.trajectory.as_deref())?;
     let options = model.options()?;
@@ -306,7 +306,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
     let trial_path = args
         .trial
         .clone()
-        .unwrap_or_else(|| genu_host::data::data_dir().join(DEFAULT_TRIAL));
+        .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_TRIAL));
     let osim = args.model.osim()?;
     let forces = run_pipeline(&trial_path, args.knee, &args.model, &osim)?;
     let run = &forces.trial;
@@ -384,7 +384,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
             "every frame of the trial (swing: no ground reaction)"
         };
         // The data directory's files are named relative to it (machine independent).
-        let data_dir = genu_host::data::data_dir();
+        let data_dir = genu_host::io::data::data_dir();
         let shown = trial_path.strip_prefix(&data_dir).map_or_else(
             |_| trial_path.display().to_string(),
             |p| format!("<data>/{}", p.display()),
@@ -402,7 +402,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
             std::env::args().collect::<Vec<_>>().join(" ")
         );
         let conventions = "knee load of the thigh on the shank at the knee centre, tibia frame (X anterior, Y proximal, Z right), moment internal (genu_core::reduced)";
-        genu_host::stream::write(stream_path, &rows, &[&source, &command, conventions])?;
+        genu_host::device::stream::write(stream_path, &rows, &[&source, &command, conventions])?;
     }
 
     let max = |f: fn(&genu_host::msk::newton_euler::KneeLoads) -> f64| {

@@ -6,16 +6,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use genu_core::contact::LCP;
-use genu_host::c3d::read_c3d;
-use genu_host::implant::read_implant_csv;
+use genu_host::io::c3d::read_c3d;
+use genu_host::io::implant::read_implant_csv;
+use genu_host::io::sto::{Table, write_sto};
+use genu_host::io::trial::DEFAULT_COP_THRESHOLD_N;
 use genu_host::msk::angles::leg_angles;
 use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
 use genu_host::msk::joint_centre::Side;
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
-use genu_host::stance::detect_stance;
-use genu_host::sto::{Table, write_sto};
-use genu_host::trial::DEFAULT_COP_THRESHOLD_N;
+use genu_host::msk::stance::detect_stance;
 
 /// The knee joint of `genu kinematics`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -98,14 +98,14 @@ pub fn knee_model(choice: KneeChoice, trajectory: Option<&Path>) -> Result<KneeM
     Ok(match (choice, trajectory) {
         (KneeChoice::Lcp, None) => KneeModel::ContactPoints(LCP),
         (KneeChoice::Spp, None) => KneeModel::ContactPoints(
-            genu_host::spp::feikes2003_trajectory()
+            genu_host::contact_points::spp::feikes2003_trajectory()
                 .context("cannot build the SPP trajectory")?
                 .fit
                 .trajectory,
         ),
         (KneeChoice::SppMechanism, None) => KneeModel::Spp,
         (KneeChoice::Pcp, Some(path)) => {
-            let file = genu_host::trajectory::read_toml(path)
+            let file = genu_host::contact_points::trajectory::read_toml(path)
                 .with_context(|| format!("cannot read {}", path.display()))?;
             KneeModel::ContactPoints(
                 file.trajectory()

@@ -1,8 +1,8 @@
 //! `genu reduce`: the device configuration (contact trajectory, reduced knee model, limits)
-//! fitted from gait2392 on a trial's subject ([`genu_host::reduce`]).
+//! fitted from gait2392 on a trial's subject ([`genu_host::device::reduce`]).
 //!
 //! By default the groups' lines of action are pooled by the full model's forces: the trial's
-//! kinematics, inverse dynamics and static optimisation ([`genu_host::forces::contact`], the
+//! kinematics, inverse dynamics and static optimisation ([`genu_host::msk::forces::contact`], the
 //! knee on the same trajectory, Moissenet 2014 objective) give each unit's mean force over
 //! stance, its weight ([`Weighting::mean_stance_forces`]). `--weighting max-isometric-force`
 //! pools by strength instead. The group strength is the pooled `f_max` either way.
@@ -16,14 +16,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use genu_core::contact::{LCP, Trajectory};
 use genu_core::estimator::DEFAULT_GROUPS;
-use genu_host::forces::InverseDynamicsOptions;
-use genu_host::forces::contact::{self, ForcesRun};
-use genu_host::msk::joint_centre::Side;
-use genu_host::msk::model::KneeModel;
-use genu_host::reduce::{
+use genu_host::device::reduce::{
     self, DEFAULT_GROUPS as GROUP_SPECS, Leg, PriorTerms, Reduction, Weighting,
 };
-use genu_host::static_opt::StaticOptConfig;
+use genu_host::msk::forces::InverseDynamicsOptions;
+use genu_host::msk::forces::contact::{self, ForcesRun};
+use genu_host::msk::joint_centre::Side;
+use genu_host::msk::model::KneeModel;
+use genu_host::msk::static_opt::StaticOptConfig;
 
 /// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
 const JW_MASS_KG: f64 = 66.7;
@@ -96,13 +96,13 @@ impl Prior {
 
 fn or_data(path: Option<&PathBuf>, relative: &str) -> PathBuf {
     path.cloned()
-        .unwrap_or_else(|| genu_host::data::data_dir().join(relative))
+        .unwrap_or_else(|| genu_host::io::data::data_dir().join(relative))
 }
 
 fn trajectory(path: Option<&Path>) -> Result<Trajectory> {
     match path {
         None => Ok(LCP),
-        Some(p) => Ok(genu_host::trajectory::read_toml(p)?
+        Some(p) => Ok(genu_host::contact_points::trajectory::read_toml(p)?
             .trajectory()
             .with_context(|| format!("{}: trajectory rejected", p.display()))?),
     }
@@ -120,7 +120,7 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         "gait2392/gait2392_thelen2003muscle.osim",
     );
     let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
-    let model = genu_host::osim::read(&model_path)?;
+    let model = genu_host::io::osim::read(&model_path)?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
     #[allow(clippy::cast_possible_truncation)] // the device's precision
     let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
@@ -157,7 +157,7 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         let stream = run.dynamics.stream(true);
         (leg, weighting, Some((full, stream)))
     } else {
-        let trial = genu_host::c3d::read_c3d(&trial_path)?;
+        let trial = genu_host::io::c3d::read_c3d(&trial_path)?;
         let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
             .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
         (leg, Weighting::MaxIsometricForce, None)
@@ -177,9 +177,9 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         .map(|(f, _)| (f.frames_solved(), f.frames.len()));
     let config = reduction.config::<DEFAULT_GROUPS>(&trajectory, body_weight_n)?;
     let names = genu_core::reduced::stand_in::GROUP_NAMES;
-    genu_host::device_config::write(&args.out, &config, Some(&names))?;
+    genu_host::device::config::write(&args.out, &config, Some(&names))?;
     if args.toml {
-        genu_host::device_config::write(&args.out.with_extension("toml"), &config, Some(&names))?;
+        genu_host::device::config::write(&args.out.with_extension("toml"), &config, Some(&names))?;
     }
     if args.json {
         let groups: Vec<serde_json::Value> = reduction

@@ -1,6 +1,6 @@
 //! `genu validate`: the contact forces of a trial for several knee models (LCP, SPP, and PCP with
 //! `--trajectory`) against the instrumented implant's measured forces over stance: RMSE (N, BW),
-//! R², peak errors per compartment (`genu_host::validate`), the model-to-model peak
+//! R², peak errors per compartment (`genu_host::msk::validate`), the model-to-model peak
 //! differences, a PNG and an SVG plot per model, and every output as CSV and `.sto`. `--json`
 //! prints one object per knee model (keys fixed by issue 5).
 
@@ -8,11 +8,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use genu_host::gait::StanceCurve;
-use genu_host::implant::{body_weight_n, read_implant_csv};
+use genu_host::io::implant::{body_weight_n, read_implant_csv};
+use genu_host::io::sto::{Table, write_sto};
+use genu_host::msk::gait::StanceCurve;
+use genu_host::msk::validate::{COMPARTMENTS, CompartmentAgreement, compartments, implant_curves};
 use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
-use genu_host::sto::{Table, write_sto};
-use genu_host::validate::{COMPARTMENTS, CompartmentAgreement, compartments, implant_curves};
 
 use crate::forces::{DEFAULT_TRIAL, ModelArgs, contact_summary, run_pipeline, write_forces};
 use crate::kinematics::KneeChoice;
@@ -42,7 +42,7 @@ pub struct ValidateArgs {
     json: bool,
 }
 
-fn agreement_json(a: &genu_host::validate::Agreement) -> serde_json::Value {
+fn agreement_json(a: &genu_host::msk::validate::Agreement) -> serde_json::Value {
     serde_json::json!({
         "rmse_n": a.rmse_n,
         "rmse_bw": a.rmse_bw,
@@ -58,7 +58,7 @@ fn agreement_json(a: &genu_host::validate::Agreement) -> serde_json::Value {
 /// The 0–100 % grid of a stance curve.
 fn percent() -> Vec<f64> {
     #[allow(clippy::cast_precision_loss)] // 0..=100
-    let grid = (0..genu_host::gait::STANCE_POINTS)
+    let grid = (0..genu_host::msk::gait::STANCE_POINTS)
         .map(|i| i as f64)
         .collect();
     grid
@@ -133,7 +133,7 @@ fn write_curves(
 
 /// Runs `genu validate`.
 pub fn run(args: &ValidateArgs) -> Result<()> {
-    let data = genu_host::data::data_dir();
+    let data = genu_host::io::data::data_dir();
     let trial = args
         .trial
         .clone()
@@ -162,7 +162,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     let bw = body_weight_n(mass_kg);
 
     let mut summary = serde_json::Map::new();
-    let mut peaks: Vec<(&'static str, [genu_host::gait::Peaks; 3])> = Vec::new();
+    let mut peaks: Vec<(&'static str, [genu_host::msk::gait::Peaks; 3])> = Vec::new();
     let mut table_rows = Vec::new();
     let mut written = Vec::new();
     for knee in knees {

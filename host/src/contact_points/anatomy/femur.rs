@@ -18,7 +18,7 @@ use nalgebra::{Isometry3, Vector3};
 
 use super::local::Local;
 use super::{AnatomyError, Frame, Side, Sphere, fit_sphere};
-use crate::mesh::TriMesh;
+use crate::io::mesh::TriMesh;
 
 /// Fewest vertices per condyle.
 pub const MIN_CONDYLE_VERTICES: usize = 20;

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::{AnatomyError, Frame, Side};
-use crate::mesh::TriMesh;
+use crate::io::mesh::TriMesh;
 
 /// Vertices, unit normals and areas in right-knee hint coordinates.
 pub(crate) struct Local {

@@ -4,9 +4,9 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::sphere::fit_sphere_algebraic;
 use super::*;
+use crate::contact_points::pose::gc::implant_to_genu;
 use crate::data_or_skip;
-use crate::mesh::{LengthUnit, TriMesh};
-use crate::pose::gc::implant_to_genu;
+use crate::io::mesh::{LengthUnit, TriMesh};
 
 use crate::test_rng::Rng;
 
@@ -183,7 +183,7 @@ fn synthetic_femur() -> (TriMesh, Vector3<f64>, Vector3<f64>) {
 }
 
 fn moved(mesh: &TriMesh, iso: &Isometry3<f64>) -> TriMesh {
-    crate::pose::transform_mesh(mesh, iso)
+    crate::contact_points::pose::transform_mesh(mesh, iso)
 }
 
 fn some_pose() -> Isometry3<f64> {
@@ -396,7 +396,7 @@ fn frames_of_the_real_bones_and_implants_are_near_their_hint_frames() {
     let lt = data_or_skip!("lenhart2015/lenhart2015-R-tibia-subchondral-bone.stl");
     let df = data_or_skip!("gc6-dm/Femoral_Component_contact.stl");
     let dt = data_or_skip!("gc6-dm/Tibial_Insert_contact.stl");
-    let read = |p| crate::stl::read_mesh(p, LengthUnit::Metre).unwrap();
+    let read = |p| crate::io::stl::read_mesh(p, LengthUnit::Metre).unwrap();
     let identity = Isometry3::identity();
     // The OpenSim bodies and the implant frames (turned into genu's axes) are knee frames up to
     // a few degrees and centimetres: the frames must land near them, Z lateral, Y proximal.

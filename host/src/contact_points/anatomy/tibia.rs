@@ -15,7 +15,7 @@ use nalgebra::{Isometry3, Vector3};
 
 use super::local::Local;
 use super::{AnatomyError, Frame, Side};
-use crate::mesh::TriMesh;
+use crate::io::mesh::TriMesh;
 
 /// Fewest vertices per compartment.
 pub const MIN_PLATEAU_VERTICES: usize = 20;

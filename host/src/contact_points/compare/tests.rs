@@ -5,9 +5,11 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::*;
-use crate::contact::{CompartmentContact, ContactConfig, ContactModel, FrameContact, table};
-use crate::mesh::LengthUnit;
-use crate::pose::PoseFrame;
+use crate::contact_points::contact::{
+    CompartmentContact, ContactConfig, ContactModel, FrameContact, table,
+};
+use crate::contact_points::pose::PoseFrame;
+use crate::io::mesh::LengthUnit;
 
 fn point(x_mm: f64, z_mm: f64, d_mm: f64) -> CompartmentContact {
     CompartmentContact {
@@ -113,7 +115,7 @@ fn tilted(pose: &PoseFrame, pivot_m: [f64; 3], angle_rad: f64) -> PoseFrame {
     let femur_to_tibia: Isometry3<f64> = v * pose.femur_to_tibia;
     PoseFrame {
         femur_to_tibia,
-        flexion_deg: crate::pose::flexion_deg(&femur_to_tibia),
+        flexion_deg: crate::contact_points::pose::flexion_deg(&femur_to_tibia),
         ..pose.clone()
     }
 }
@@ -128,10 +130,14 @@ fn fixture(relative: &str) -> PathBuf {
 fn a_synthetic_valgus_brace_opens_the_medial_compartment_and_closes_the_lateral_one() {
     let femur = crate::data_or_skip!("lenhart2015/lenhart2015-R-femur-subchondral-bone.stl");
     let tibia = crate::data_or_skip!("lenhart2015/lenhart2015-R-tibia-subchondral-bone.stl");
-    let femur = crate::stl::read_mesh(&femur, LengthUnit::Metre).unwrap();
-    let tibia = crate::stl::read_mesh(&tibia, LengthUnit::Metre).unwrap();
+    let femur = crate::io::stl::read_mesh(&femur, LengthUnit::Metre).unwrap();
+    let tibia = crate::io::stl::read_mesh(&tibia, LengthUnit::Metre).unwrap();
     // genu's own squat set (OpenSim body frames: genu's convention already).
-    let squat = crate::pose::read_poses(&fixture(crate::pose::squat::SQUAT_FIXTURE), None).unwrap();
+    let squat = crate::contact_points::pose::read_poses(
+        &fixture(crate::contact_points::pose::squat::SQUAT_FIXTURE),
+        None,
+    )
+    .unwrap();
     assert_eq!(squat.frames.len(), 5);
     let model = ContactModel::new(&femur, &tibia, &ContactConfig::default()).unwrap();
     let free: Vec<FrameContact> = squat

@@ -5,9 +5,9 @@ use std::f64::consts::PI;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::*;
-use crate::distance::{BruteForce, MeshDistance};
-use crate::mesh::{LengthUnit, MeshError, TriMesh};
-use crate::pose::PoseFrame;
+use crate::contact_points::distance::{BruteForce, MeshDistance};
+use crate::contact_points::pose::PoseFrame;
+use crate::io::mesh::{LengthUnit, MeshError, TriMesh};
 
 /// Flips every triangle whose right-hand normal does not point along `outward(centroid)`.
 fn orient(mesh: &mut TriMesh, outward: impl Fn([f64; 3]) -> [f64; 3]) {
@@ -504,15 +504,15 @@ fn config_errors_name_the_file_and_the_key() {
 // ---- real data -------------------------------------------------------------------------------
 
 fn read(path: &Path) -> TriMesh {
-    crate::stl::read_mesh(path, LengthUnit::Metre).unwrap()
+    crate::io::stl::read_mesh(path, LengthUnit::Metre).unwrap()
 }
 
 /// Runs the DM fluoroscopic cycle (all 101 frames).
 pub(crate) fn dm_frames(config: &ContactConfig) -> Option<Vec<FrameContact>> {
-    let femur = crate::data::require("contact", "gc6-dm/Femoral_Component_contact.stl")?;
-    let tibia = crate::data::require("contact", "gc6-dm/Tibial_Insert_contact.stl")?;
-    let poses = crate::data::require("contact", "gc6-dm/Fluoroscopic_Gait_Data.sto")?;
-    let seq = crate::pose::read_poses(&poses, None).unwrap();
+    let femur = crate::io::data::require("contact", "gc6-dm/Femoral_Component_contact.stl")?;
+    let tibia = crate::io::data::require("contact", "gc6-dm/Tibial_Insert_contact.stl")?;
+    let poses = crate::io::data::require("contact", "gc6-dm/Fluoroscopic_Gait_Data.sto")?;
+    let seq = crate::contact_points::pose::read_poses(&poses, None).unwrap();
     assert_eq!(seq.frames.len(), 101);
     // The implant frames have X posterior and Z medial: turn everything into genu's.
     let (femur, tibia, seq) = in_genu_frames(&read(&femur), &read(&tibia), &seq);
@@ -586,27 +586,28 @@ fn dm_contact_is_robust_to_the_proximity_choices() {
 
 #[test]
 fn lenhart2015_walking_keeps_a_cartilage_gap_in_both_compartments() {
-    let Some(femur) = crate::data::require(
+    let Some(femur) = crate::io::data::require(
         "contact",
         "lenhart2015/lenhart2015-R-femur-subchondral-bone.stl",
     ) else {
         return;
     };
-    let Some(tibia) = crate::data::require(
+    let Some(tibia) = crate::io::data::require(
         "contact",
         "lenhart2015/lenhart2015-R-tibia-subchondral-bone.stl",
     ) else {
         return;
     };
-    let Some(poses) = crate::data::require("contact", "lenhart2015/input_coordinate_values.sto")
+    let Some(poses) =
+        crate::io::data::require("contact", "lenhart2015/input_coordinate_values.sto")
     else {
         return;
     };
-    let Some(osim) = crate::data::require("contact", "lenhart2015/visualize_kinematics.osim")
+    let Some(osim) = crate::io::data::require("contact", "lenhart2015/visualize_kinematics.osim")
     else {
         return;
     };
-    let seq = crate::pose::read_poses(&poses, Some(&osim)).unwrap();
+    let seq = crate::contact_points::pose::read_poses(&poses, Some(&osim)).unwrap();
     assert_eq!(seq.frames.len(), 112);
     // OpenSim body frames femur_distal_r and tibia_proximal_r: already X anterior, Y proximal,
     // Z lateral (to_genu is the identity).

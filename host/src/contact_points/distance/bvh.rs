@@ -17,7 +17,7 @@
 use super::pseudo_normal::PseudoNormals;
 use super::triangle::{Feature, Prepared, distance2};
 use super::{ClosestPoint, DistanceError, MeshDistance, better};
-use crate::mesh::TriMesh;
+use crate::io::mesh::TriMesh;
 
 /// Most triangles per leaf.
 pub const LEAF_SIZE: usize = 4;

@@ -12,7 +12,7 @@
 //! They are meaningful on a consistently oriented mesh (counter-clockwise seen from outside).
 
 use super::triangle::{Feature, cross, dot, sub};
-use crate::mesh::TriMesh;
+use crate::io::mesh::TriMesh;
 
 /// The pseudo-normals of every face, edge and vertex of a mesh.
 #[derive(Debug, Clone)]

@@ -29,8 +29,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use super::{KNOWN_COORDINATE_SETS, PoseError, PoseFormat, PoseFrame, PoseSequence};
-use crate::osim::{Model, rotation_xyz};
-use crate::sto::Table;
+use crate::io::osim::{Model, rotation_xyz};
+use crate::io::sto::Table;
 
 /// The true meaning of the six data columns, in order.
 pub const COLUMNS: [&str; 6] = ["xtrans", "ytrans", "ztrans", "xrot", "yrot", "zrot"];

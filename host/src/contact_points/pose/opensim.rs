@@ -29,8 +29,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Rotation3, Unit, UnitQuaternion, Vector3};
 
 use super::{PoseError, PoseFormat, PoseFrame, PoseSequence};
-use crate::osim::{FrameOffset, Joint, Model, MotionType, TransformAxis};
-use crate::sto::Table;
+use crate::io::osim::{FrameOffset, Joint, Model, MotionType, TransformAxis};
+use crate::io::sto::Table;
 
 /// Why a joint could not be evaluated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -352,7 +352,7 @@ pub fn read_opensim_poses(
     model_path: &Path,
     joint: Option<&str>,
 ) -> Result<PoseSequence, PoseError> {
-    let table = crate::sto::read_sto(path)?;
-    let model = crate::osim::read(model_path)?;
+    let table = crate::io::sto::read_sto(path)?;
+    let model = crate::io::osim::read(model_path)?;
     from_table(&table, path, &model, model_path, joint)
 }

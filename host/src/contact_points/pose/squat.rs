@@ -78,7 +78,7 @@ impl SquatSet {
         vec![
             format!(
                 "source: lenhart2015 {} + {} (joint {joint}; Lenhart et al. 2015, clnsmith/opensim-jam, \
-                 Apache-2.0), genu_host::pose::squat_set; made by: {REGENERATE_COMMAND}",
+                 Apache-2.0), genu_host::contact_points::pose::squat_set; made by: {REGENERATE_COMMAND}",
                 name(&self.poses.source),
                 name(&self.model),
             ),
@@ -107,8 +107,8 @@ pub fn squat_poses(coordinates: &Path, model: &Path) -> Result<PoseSequence, Pos
 
 /// Derives the squat set from a coordinate table and its model (module docs).
 pub fn squat_set(coordinates: &Path, model_path: &Path) -> Result<SquatSet, PoseError> {
-    let table = crate::sto::read_sto(coordinates)?;
-    let model = crate::osim::read(model_path)?;
+    let table = crate::io::sto::read_sto(coordinates)?;
+    let model = crate::io::osim::read(model_path)?;
     let resolved = resolve(&table, coordinates, &model, model_path, None)?;
     let squat_error = |message: String| PoseError::Squat {
         path: coordinates.to_path_buf(),

@@ -8,8 +8,8 @@ use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vecto
 use super::squat::{LENHART_COORDINATES, LENHART_MODEL, SQUAT_FIXTURE};
 use super::*;
 use crate::data_or_skip;
-use crate::mesh::LengthUnit;
-use crate::osim::{
+use crate::io::mesh::LengthUnit;
+use crate::io::osim::{
     Coordinate, FrameOffset, Function, Joint, JointKind, MotionType, SpatialTransform,
     TransformAxis,
 };
@@ -354,7 +354,7 @@ fn dm_fluoroscopy_gives_101_frames_flexing_5_to_53_deg() {
     let poses = read_poses(&path, None).unwrap();
     assert_eq!(poses.format, PoseFormat::GcFluoroscopy);
     assert_eq!(poses.frames.len(), 101);
-    let table = crate::sto::read_sto(&path).unwrap();
+    let table = crate::io::sto::read_sto(&path).unwrap();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (i, frame) in poses.frames.iter().enumerate() {
         let row = table.row(i).unwrap();
@@ -396,8 +396,8 @@ fn dm_fluoroscopy_gives_101_frames_flexing_5_to_53_deg() {
 #[test]
 fn dm_poses_bring_the_implant_surfaces_together() {
     let poses = data_or_skip!(DM_POSES);
-    let femur = crate::stl::read_mesh(data_or_skip!(DM_FEMUR), LengthUnit::Metre).unwrap();
-    let insert = crate::stl::read_mesh(data_or_skip!(DM_INSERT), LengthUnit::Metre).unwrap();
+    let femur = crate::io::stl::read_mesh(data_or_skip!(DM_FEMUR), LengthUnit::Metre).unwrap();
+    let insert = crate::io::stl::read_mesh(data_or_skip!(DM_INSERT), LengthUnit::Metre).unwrap();
     let poses = read_poses(&poses, None).unwrap();
     // The insert's articular surface faces proximally (+y in the implant frame too).
     let grid = Grid::new(&insert, Vector3::y());
@@ -456,7 +456,7 @@ fn lenhart_gives_112_frames_with_the_files_knee_angles() {
         }
     );
     assert_eq!(poses.frames.len(), 112);
-    let table = crate::sto::read_sto(&table_path).unwrap();
+    let table = crate::io::sto::read_sto(&table_path).unwrap();
     let column = |name: &str| table.column(name).unwrap().to_vec();
     let (flex, add, rot) = (
         column("knee_flex_r"),
@@ -484,8 +484,8 @@ fn lenhart_gives_112_frames_with_the_files_knee_angles() {
 fn lenhart_bones_are_half_to_five_mm_apart() {
     let table = data_or_skip!(LENHART_COORDINATES);
     let model = data_or_skip!(LENHART_MODEL);
-    let femur = crate::stl::read_mesh(data_or_skip!(LENHART_FEMUR), LengthUnit::Metre).unwrap();
-    let tibia = crate::stl::read_mesh(data_or_skip!(LENHART_TIBIA), LengthUnit::Metre).unwrap();
+    let femur = crate::io::stl::read_mesh(data_or_skip!(LENHART_FEMUR), LengthUnit::Metre).unwrap();
+    let tibia = crate::io::stl::read_mesh(data_or_skip!(LENHART_TIBIA), LengthUnit::Metre).unwrap();
     let poses = read_poses(&table, Some(&model)).unwrap();
     let grid = Grid::new(&tibia, Vector3::y());
     let femur_v = vertices(&femur);
@@ -843,8 +843,8 @@ fn fixture_path() -> PathBuf {
 fn squat_set_hits_the_targets_and_keeps_the_bones_apart() {
     let table = data_or_skip!(LENHART_COORDINATES);
     let model = data_or_skip!(LENHART_MODEL);
-    let femur = crate::stl::read_mesh(data_or_skip!(LENHART_FEMUR), LengthUnit::Metre).unwrap();
-    let tibia = crate::stl::read_mesh(data_or_skip!(LENHART_TIBIA), LengthUnit::Metre).unwrap();
+    let femur = crate::io::stl::read_mesh(data_or_skip!(LENHART_FEMUR), LengthUnit::Metre).unwrap();
+    let tibia = crate::io::stl::read_mesh(data_or_skip!(LENHART_TIBIA), LengthUnit::Metre).unwrap();
     let set = squat::squat_set(&table, &model).unwrap();
     let labels: Vec<&str> = set.poses.frames.iter().map(|f| f.label.as_str()).collect();
     assert_eq!(

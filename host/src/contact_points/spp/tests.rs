@@ -1,7 +1,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use super::*;
-use crate::trajectory::FitError;
+use crate::contact_points::trajectory::FitError;
 use genu_core::contact::Site;
 
 fn model() -> SppModel {
@@ -142,7 +142,7 @@ fn each_posture_has_the_requested_flexion() {
     for pose in &solved().poses {
         let got = zxy_flexion_deg(&pose.femur_to_tibia);
         // The project's convention in one place agrees on all three angles.
-        let angles = crate::pose::knee_angles_deg(&pose.femur_to_tibia);
+        let angles = crate::contact_points::pose::knee_angles_deg(&pose.femur_to_tibia);
         assert!((angles.flexion_deg - pose.flexion_deg).abs() < 1e-9);
         assert!((angles.adduction_deg - pose.adduction_deg).abs() < 1e-9);
         assert!((angles.rotation_deg - pose.internal_rotation_deg).abs() < 1e-9);

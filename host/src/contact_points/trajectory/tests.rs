@@ -5,7 +5,7 @@ use std::path::Path;
 use genu_core::contact::Site;
 
 use super::*;
-use crate::contact::{CompartmentContact, FrameContact};
+use crate::contact_points::contact::{CompartmentContact, FrameContact};
 
 /// Known cubics, `[site][axis]`, ascending powers of θ (rad), metres: plausible contact paths
 /// (posterior roll-back of the tibial points, constant-ish heights, ±20 mm ML).
@@ -243,8 +243,9 @@ fn a_foreign_or_future_or_inconsistent_file_is_refused_with_the_key() {
 
 #[test]
 fn dm_gait_contact_paths_fit_cubics_of_flexion_within_3_mm() {
-    let Some(frames) = crate::contact::tests::dm_frames(&crate::contact::ContactConfig::default())
-    else {
+    let Some(frames) = crate::contact_points::contact::tests::dm_frames(
+        &crate::contact_points::contact::ContactConfig::default(),
+    ) else {
         return;
     };
     let fit = fit(&frames).unwrap();

@@ -24,7 +24,7 @@ use serde::Serialize;
 
 use super::session::FrameSink;
 use super::{LinkError, Session, StreamOptions, StreamRecord, TimedSample};
-use crate::stream::StreamSample;
+use crate::device::stream::StreamSample;
 
 /// The `--json` summary of `genu stream` (keys in the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

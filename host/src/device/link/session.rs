@@ -16,7 +16,7 @@ use genu_firmware_sim::Input;
 use serialport::TTYPort;
 
 use super::LinkError;
-use crate::fault_injector::FaultInjector;
+use crate::device::fault_injector::FaultInjector;
 
 /// The two ends of a new pseudo-terminal: `(host, device)`.
 ///

@@ -12,9 +12,9 @@ const OG3: &str = "gc4-jw/jw_ngait_og3.c3d";
 /// JW's body weight: 66.7 kg (data README) × 9.81 m/s².
 const JW_WEIGHT_N: f32 = 66.7 * 9.81;
 
-fn jw_leg() -> Option<(crate::osim::Model, Leg)> {
-    let model = crate::osim::read(crate::data::require("reduce", GAIT2392)?).unwrap();
-    let trial = crate::c3d::read_c3d(&crate::data::require("reduce", OG3)?).unwrap();
+fn jw_leg() -> Option<(crate::io::osim::Model, Leg)> {
+    let model = crate::io::osim::read(crate::io::data::require("reduce", GAIT2392)?).unwrap();
+    let trial = crate::io::c3d::read_c3d(&crate::io::data::require("reduce", OG3)?).unwrap();
     let leg = Leg::from_markers(&model, &trial.markers, Side::Right).unwrap();
     Some((model, leg))
 }
@@ -36,7 +36,8 @@ fn pose_at_gives_the_flexion_and_closes_the_contacts() {
         let q = leg.pose_at(&LCP, deg.to_radians()).unwrap();
         let thigh = q[1].frame().unwrap();
         let shank = q[2].frame().unwrap();
-        let flexion = crate::pose::knee_angles_deg(&(shank.inverse() * thigh)).flexion_deg;
+        let flexion =
+            crate::contact_points::pose::knee_angles_deg(&(shank.inverse() * thigh)).flexion_deg;
         assert!((flexion - deg).abs() < 1e-9, "{deg}: {flexion}");
         // The medial contact points coincide along z exactly and in x, y to half the
         // medial-lateral disagreement of the trajectory (least squares of the five rows).
@@ -118,10 +119,10 @@ fn jw_reduction_strengths_fits_and_config() {
     let dir = tempfile::tempdir().unwrap();
     let bin = dir.path().join("jw.bin");
     let view = dir.path().join("jw.toml");
-    crate::device_config::write(&bin, &config, None).unwrap();
-    crate::device_config::write(&view, &config, Some(&stand_in::GROUP_NAMES)).unwrap();
-    assert_eq!(crate::device_config::read::<K>(&bin).unwrap(), config);
-    assert_eq!(crate::device_config::read::<K>(&view).unwrap(), config);
+    crate::device::config::write(&bin, &config, None).unwrap();
+    crate::device::config::write(&view, &config, Some(&stand_in::GROUP_NAMES)).unwrap();
+    assert_eq!(crate::device::config::read::<K>(&bin).unwrap(), config);
+    assert_eq!(crate::device::config::read::<K>(&view).unwrap(), config);
 }
 
 /// The fitted lines reproduce the sampled moment per newton `r × d` within 2 mm RMS (5 % of a

@@ -4,7 +4,7 @@
 
 use super::C3dError;
 use super::raw::Parameters;
-use crate::trial::{Analog, ForcePlate};
+use crate::io::trial::{Analog, ForcePlate};
 use std::path::Path;
 
 /// The plates of a file (none without FORCE_PLATFORM:USED).

@@ -36,9 +36,9 @@ use nalgebra::Vector3;
 use super::OsimError;
 use super::fields::Ctx;
 use super::xml::Element;
+use crate::io::sto::Table;
+use crate::io::trial::PlateSample;
 use crate::msk::external::{GroundReactionError, Wrench, filtered_ground_reaction};
-use crate::sto::Table;
-use crate::trial::PlateSample;
 
 /// One `<ExternalForce>`.
 #[derive(Debug, Clone, PartialEq)]

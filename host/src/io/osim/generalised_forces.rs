@@ -38,7 +38,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::{Function, Joint, frame::xyz_angles};
-use crate::pose::opensim::offset_isometry;
+use crate::contact_points::pose::opensim::offset_isometry;
 
 /// Why a joint's generalised forces or coordinates could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -242,10 +242,10 @@ mod tests {
     use nalgebra::Isometry3;
 
     use super::*;
-    use crate::osim::{
+    use crate::contact_points::pose::opensim::joint_parent_from_child;
+    use crate::io::osim::{
         Coordinate, FrameOffset, JointKind, MotionType, SpatialTransform, Spline, TransformAxis,
     };
-    use crate::pose::opensim::joint_parent_from_child;
     use crate::test_rng::Rng;
 
     fn axis(

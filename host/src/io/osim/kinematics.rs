@@ -4,7 +4,7 @@
 //! Starting from the ground (identity), each joint places its child body from its parent body:
 //! `X_ground←child = X_ground←parent · X_parent←child`, with `X_parent←child = P · [R | p] · C⁻¹`
 //! (parent offset `P`, the joint's own motion `[R | p]`, child offset `C`; see
-//! [`crate::pose::opensim`], whose [`joint_parent_from_child`] evaluates a CustomJoint). A
+//! [`crate::contact_points::pose::opensim`], whose [`joint_parent_from_child`] evaluates a CustomJoint). A
 //! `WeldJoint` has no motion (`P · C⁻¹`). Other joint classes are refused: the models genu reads
 //! (gait2392, DM, Lenhart) use only these two.
 //!
@@ -15,7 +15,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::{FrameOffset, JointKind, Model};
-use crate::pose::opensim::{joint_parent_from_child, offset_isometry};
+use crate::contact_points::pose::opensim::{joint_parent_from_child, offset_isometry};
 
 /// Why the body poses could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -160,7 +160,7 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use crate::data_or_skip;
-    use crate::osim::read;
+    use crate::io::osim::read;
 
     /// Chains of translations only: a point's ground position is the sum of the offsets.
     #[test]

@@ -39,7 +39,7 @@ use super::kinematics::{KinematicsError, default_pose};
 use super::markers::MarkerSet;
 use super::xml::Element;
 use super::{Function, Model, MotionType, OsimError};
-use crate::trc::MarkerTable;
+use crate::io::trc::MarkerTable;
 
 /// Why a model could not be scaled.
 #[derive(Debug, thiserror::Error)]

@@ -475,7 +475,7 @@ mod mutations {
     use proptest::prelude::*;
 
     fn small_bytes() -> Option<Vec<u8>> {
-        let path = crate::data::require("stl::tests::mutations", SMALL)?;
+        let path = crate::io::data::require("stl::tests::mutations", SMALL)?;
         Some(std::fs::read(path).unwrap())
     }
 

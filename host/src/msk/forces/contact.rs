@@ -1,5 +1,5 @@
 //! Medial and lateral knee contact forces over stance: the static optimisation
-//! ([`crate::static_opt`]) of every stance frame of a [`TrialRun`], with the gait2392 muscles
+//! ([`crate::msk::static_opt`]) of every stance frame of a [`TrialRun`], with the gait2392 muscles
 //! ([`MuscleSet`]) on the subject's segments.
 //!
 //! # Equations of one frame (Moissenet, Chèze & Dumas 2014; methods.md §3.5–3.6)
@@ -51,20 +51,20 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::inverse_dynamics::{
     ForcesError, GRAVITY_LAB_M_S2, InverseDynamicsOptions, TrialRun, run_trial,
 };
-use crate::gait::{GaitError, StanceCurve};
+use crate::device::reduce::Leg;
+use crate::msk::gait::{GaitError, StanceCurve};
 use crate::msk::joint::Constraint;
 use crate::msk::model::KneeModel;
 use crate::msk::model::{ANKLE_ROWS, CONSTRAINT_ROWS, HIP_ROWS, KNEE_ROWS, Model};
+use crate::msk::muscle::{MuscleSet, SEGMENTS};
 use crate::msk::reference::SegmentKind;
 use crate::msk::segment::Q;
 use crate::msk::segment_inertia::dumas2007;
-use crate::msk::{MskError, inertia};
-use crate::muscle::{MuscleSet, SEGMENTS};
-use crate::reduce::Leg;
-use crate::stance::Stance;
-use crate::static_opt::{
+use crate::msk::stance::Stance;
+use crate::msk::static_opt::{
     FrameInput, MultiplierRow, Role, StaticOptConfig, StaticOptError, StaticOptimisation,
 };
+use crate::msk::{MskError, inertia};
 
 /// The dynamic segments (thigh, shank, foot): model segments 1..4.
 pub const DYNAMIC_SEGMENTS: std::ops::Range<usize> = 1..4;
@@ -217,7 +217,7 @@ impl ContactForces {
             l.push(s.lateral_n);
             tot.push(s.total_n());
         }
-        crate::validate::stance_curves(&t, [&m, &l, &tot], stance.start_s, stance.end_s)
+        crate::msk::validate::stance_curves(&t, [&m, &l, &tot], stance.start_s, stance.end_s)
     }
 
     /// The solved frames with their solutions.
@@ -426,7 +426,7 @@ pub struct ForcesRun {
 pub fn run(
     path: &std::path::Path,
     knee: KneeModel,
-    osim: &crate::osim::Model,
+    osim: &crate::io::osim::Model,
     options: &InverseDynamicsOptions,
     config: StaticOptConfig,
     mut progress: impl FnMut(usize, usize),

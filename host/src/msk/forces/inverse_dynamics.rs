@@ -9,7 +9,7 @@
 //! 2. **Consistent `Q̇`, `Q̈`** ([`crate::msk::derivatives`]): zero-lag Butterworth at
 //!    `cutoff_hz` (6 Hz by default), central differences, projection on the null space of the
 //!    model's constraint Jacobian `K(Q)` (evaluated with the knee points at each `Q`'s flexion).
-//! 3. **Ground reaction**: the plate the leg stands on ([`crate::stance::detect_stance`], 20 N)
+//! 3. **Ground reaction**: the plate the leg stands on ([`crate::msk::stance::detect_stance`], 20 N)
 //!    low-passed with the **same** cutoff as the coordinates, CoP and free moment recomputed
 //!    ([`crate::msk::external::filtered_ground_reaction`]). It is applied to the foot at the
 //!    stance frames only (the filter spreads the heel-strike step a few frames outside stance,
@@ -27,7 +27,7 @@
 //! [`KneeFrame::in_stance`].
 //!
 //! # The estimator's input stream
-//! [`KneeInverseDynamics::stream`] gives the rows of [`crate::stream`] in the conventions of
+//! [`KneeInverseDynamics::stream`] gives the rows of [`crate::device::stream`] in the conventions of
 //! [`genu_core::reduced`]: the force **of the thigh on the shank** at the knee centre (shank
 //! SCS origin) and its moment about that point, on the tibia SCS axes (X anterior, Y proximal,
 //! Z to the subject's right, lateral for a right knee). That moment is the internal one,
@@ -38,7 +38,9 @@ use std::path::PathBuf;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use crate::c3d::{C3dError, read_c3d};
+use crate::device::stream::StreamSample;
+use crate::io::c3d::{C3dError, read_c3d};
+use crate::io::trial::{DEFAULT_COP_THRESHOLD_N, Trial};
 use crate::msk::MskError;
 use crate::msk::derivatives::{
     DEFAULT_CUTOFF_HZ, DerivativeConfig, DerivativeError, Derivatives, consistent_derivatives,
@@ -53,15 +55,13 @@ use crate::msk::newton_euler::{KneeLoads, SegmentMotion, knee_loads};
 use crate::msk::reference::SegmentKind;
 use crate::msk::segment::Q;
 use crate::msk::segment_inertia::{Sex, dumas2007};
-use crate::stance::{Stance, detect_stance};
-use crate::stream::StreamSample;
-use crate::trial::{DEFAULT_COP_THRESHOLD_N, Trial};
+use crate::msk::stance::{Stance, detect_stance};
 
 /// JW's body mass (kg), from the data README (Fregly et al. 2012: 66.7 kg, male).
 pub const JW_BODY_MASS_KG: f64 = 66.7;
 
-/// Gravity in the C3D lab frame (Z up), m/s² ([`crate::implant::GRAVITY_M_S2`]).
-pub const GRAVITY_LAB_M_S2: [f64; 3] = [0.0, 0.0, -crate::implant::GRAVITY_M_S2];
+/// Gravity in the C3D lab frame (Z up), m/s² ([`crate::io::implant::GRAVITY_M_S2`]).
+pub const GRAVITY_LAB_M_S2: [f64; 3] = [0.0, 0.0, -crate::io::implant::GRAVITY_M_S2];
 
 /// The subject and the processing choices.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -181,7 +181,7 @@ pub enum ForcesError {
         /// 0-based frame.
         frame: usize,
         /// Why (names the muscle).
-        source: crate::muscle::MuscleError,
+        source: crate::msk::muscle::MuscleError,
     },
     /// The muscle model cannot be placed on the leg.
     #[error("{}: muscle model: {source}", path.display())]
@@ -189,7 +189,7 @@ pub enum ForcesError {
         /// The trial.
         path: PathBuf,
         /// Why.
-        source: Box<crate::reduce::ReduceError>,
+        source: Box<crate::device::reduce::ReduceError>,
     },
     /// The static optimisation cannot be set up (configuration, strengths).
     #[error("{}: static optimisation: {source}", path.display())]
@@ -197,7 +197,7 @@ pub enum ForcesError {
         /// The trial.
         path: PathBuf,
         /// Why.
-        source: crate::static_opt::StaticOptError,
+        source: crate::msk::static_opt::StaticOptError,
     },
     /// Newton–Euler failed at a frame (degenerate coordinates).
     #[error("{}: frame {frame}: inverse dynamics: {source}", path.display())]

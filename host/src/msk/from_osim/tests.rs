@@ -3,8 +3,8 @@
 
 use super::*;
 use crate::data_or_skip;
-use crate::osim;
-use crate::osim::markers::read_marker_set;
+use crate::io::osim;
+use crate::io::osim::markers::read_marker_set;
 use nalgebra::{Isometry3, Point3};
 
 const GAIT2392: &str = "gait2392/gait2392_thelen2003muscle.osim";

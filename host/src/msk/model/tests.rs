@@ -122,7 +122,7 @@ fn dof_count_is_twelve() {
     }
 }
 
-/// The SPP knee of the model reproduces the mechanism of `crate::spp`: at a feasible
+/// The SPP knee of the model reproduces the mechanism of `crate::contact_points::spp`: at a feasible
 /// configuration the thigh→shank pose satisfies the Feikes constraints (distance form).
 #[test]
 fn spp_knee_agrees_with_the_mechanism() {

@@ -6,9 +6,9 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use super::angles::{JointAngle, JointAngles};
 use super::scaling::BodyMaps;
 use super::{COORDINATES, MuscleError, SEGMENTS};
+use crate::io::osim::{Function, Muscle, PathPointKind};
 use crate::msk::interpolation::{direction_matrix, natural_point_from_scs, point_matrix};
 use crate::msk::{Q, SegmentParameters};
-use crate::osim::{Function, Muscle, PathPointKind};
 
 /// Where a point is on its segment.
 #[derive(Debug, Clone, PartialEq)]
@@ -114,7 +114,7 @@ impl MusculotendonUnit {
                 })
             };
             // A path point may be given in an offset frame of its body: fold that in first.
-            let frame = crate::pose::opensim::offset_isometry(&p.frame);
+            let frame = crate::contact_points::pose::opensim::offset_isometry(&p.frame);
             let (location, active_when) = match &p.kind {
                 PathPointKind::Fixed { location_m }
                 | PathPointKind::Conditional { location_m, .. } => {

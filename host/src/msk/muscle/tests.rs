@@ -4,7 +4,7 @@ use nalgebra::{Rotation3, Vector3};
 
 use super::*;
 use crate::data_or_skip;
-use crate::osim::read;
+use crate::io::osim::read;
 
 const GAIT2392: &str = "gait2392/gait2392_thelen2003muscle.osim";
 
@@ -293,7 +293,9 @@ fn leg_jacobian(q: &[Q; SEGMENTS]) -> nalgebra::DMatrix<f64> {
 
 #[test]
 fn static_optimisation_on_the_43_units_balances_a_forward_built_frame() {
-    use crate::static_opt::{FrameInput, MultiplierRow, Role, StaticOptConfig, StaticOptimisation};
+    use crate::msk::static_opt::{
+        FrameInput, MultiplierRow, Role, StaticOptConfig, StaticOptimisation,
+    };
     use nalgebra::DVector;
     let path = data_or_skip!(GAIT2392);
     let set = right_leg_muscles(&read(&path).unwrap());
@@ -308,9 +310,9 @@ fn static_optimisation_on_the_43_units_balances_a_forward_built_frame() {
     for config in [
         StaticOptConfig::default(),
         StaticOptConfig {
-            objective: crate::static_opt::Objective::Activations,
+            objective: crate::msk::static_opt::Objective::Activations,
             upper_bound: true,
-            weights: crate::static_opt::Weights::ACTIVATIONS,
+            weights: crate::msk::static_opt::Weights::ACTIVATIONS,
         },
     ] {
         let mut so = StaticOptimisation::new(config, &fmax, &rows, 36).unwrap();

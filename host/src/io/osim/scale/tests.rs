@@ -3,8 +3,8 @@
 
 use super::*;
 use crate::data_or_skip;
-use crate::osim::markers::read_marker_set;
-use crate::trc::read_trc;
+use crate::io::osim::markers::read_marker_set;
+use crate::io::trc::read_trc;
 
 const SETUP: &str = "gait2392/subject01_Setup_Scale.xml";
 const MODEL: &str = "gait2392/gait2392_thelen2003muscle.osim";
@@ -20,10 +20,10 @@ struct Subject01 {
 
 fn subject01() -> Option<Subject01> {
     let [setup, model, markers, trial] =
-        [SETUP, MODEL, MARKERS, STATIC].map(|f| crate::data::require("osim::scale::tests", f));
+        [SETUP, MODEL, MARKERS, STATIC].map(|f| crate::io::data::require("osim::scale::tests", f));
     Some(Subject01 {
         setup: read_scale_setup(setup?).unwrap(),
-        model: crate::osim::read(model?).unwrap(),
+        model: crate::io::osim::read(model?).unwrap(),
         markers: read_marker_set(markers?).unwrap(),
         trial: read_trc(trial?).unwrap(),
     })
@@ -162,9 +162,9 @@ fn subject01_scaled_model_follows_the_setup() {
 
     // Scaled lengths: the pelvis's ASIS distance becomes the subject's; the thigh (knee splines
     // in the femur) and the shank (ankle offset in the tibia) scale by their bodies' factors.
-    let before = crate::osim::kinematics::default_pose(&s.model).unwrap();
-    let after = crate::osim::kinematics::default_pose(&scaled.model).unwrap();
-    let dist = |p: &crate::osim::kinematics::BodyPoses, set: &MarkerSet, a: &str, b: &str| {
+    let before = crate::io::osim::kinematics::default_pose(&s.model).unwrap();
+    let after = crate::io::osim::kinematics::default_pose(&scaled.model).unwrap();
+    let dist = |p: &crate::io::osim::kinematics::BodyPoses, set: &MarkerSet, a: &str, b: &str| {
         let point = |n: &str| {
             let m = set.marker(n).unwrap();
             p.point_m(&m.body, m.location_m).unwrap()
@@ -173,10 +173,10 @@ fn subject01_scaled_model_follows_the_setup() {
     };
     let asis = dist(&after, &scaled.markers, "R.ASIS", "L.ASIS");
     assert!((asis - scaled.measurements[1].pairs[0].experimental_m).abs() < 1e-12);
-    let origin = |p: &crate::osim::kinematics::BodyPoses, b: &str| {
+    let origin = |p: &crate::io::osim::kinematics::BodyPoses, b: &str| {
         p.ground_from_body(b).unwrap().translation.vector
     };
-    let length = |p: &crate::osim::kinematics::BodyPoses, a: &str, b: &str| {
+    let length = |p: &crate::io::osim::kinematics::BodyPoses, a: &str, b: &str| {
         (origin(p, a) - origin(p, b)).norm()
     };
     let thigh = length(&after, "femur_r", "tibia_r") / length(&before, "femur_r", "tibia_r");
