@@ -3,8 +3,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use genu_core::contact::LCP;
+use genu_host::Side;
 use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 

@@ -53,4 +53,7 @@ pub mod filter;
 pub mod io;
 pub mod msk;
 pub mod plot;
+mod side;
 mod test_rng;
+
+pub use side::Side;

@@ -85,9 +85,9 @@ fn jw_og3_knee_loads() {
 /// plate contact for the right leg; the error names the file and the leg.
 #[test]
 fn jw_og3_without_plate_contact_is_a_clear_error() {
+    use genu_host::Side;
     use genu_host::msk::forces::{ForcesError, knee_inverse_dynamics};
     use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
-    use genu_host::msk::joint_centre::Side;
     use genu_host::msk::mko::{MkoOptions, solve_trial};
     use genu_host::msk::model::Model;
 

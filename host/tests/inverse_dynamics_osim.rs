@@ -24,6 +24,7 @@
 
 use std::path::PathBuf;
 
+use genu_host::Side;
 use genu_host::io::data::require;
 use genu_host::io::osim::external_loads::{filtered_wrenches, read_external_loads, table_rate_hz};
 use genu_host::io::osim::generalised_forces::{
@@ -38,7 +39,6 @@ use genu_host::msk::MskError;
 use genu_host::msk::derivatives::{DerivativeConfig, consistent_derivatives};
 use genu_host::msk::external::Wrench;
 use genu_host::msk::from_osim::from_osim;
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::marker_placement::{place_markers, retain_markers};
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};

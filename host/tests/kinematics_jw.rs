@@ -5,12 +5,12 @@
 //! flexion within ±8° (skipped without the data). Run in release: `cargo test --release`.
 
 use genu_core::contact::LCP;
+use genu_host::Side;
 use genu_host::io::c3d::read_c3d;
 use genu_host::io::implant::read_implant_csv;
 use genu_host::msk::angles::leg_angles;
 use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
 use genu_host::msk::interpolation::{natural_point, point_m};
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::mko::{FrameStatus, MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::segment::Q;

@@ -23,13 +23,13 @@
 
 use std::path::PathBuf;
 
+use genu_host::Side;
 use genu_host::contact_points::pose::knee_angles_deg;
 use genu_host::io::data::require;
 use genu_host::io::osim::markers::{MarkerSet, read_marker_set};
 use genu_host::io::osim::scale::{read_scale_setup, scale_subject};
 use genu_host::io::trc::{MarkerTable, read_trc};
 use genu_host::msk::from_osim::from_osim;
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::marker_placement::{place_markers, retain_markers};
 use genu_host::msk::mko::{FrameStatus, Kinematics, MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};

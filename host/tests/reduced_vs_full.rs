@@ -32,12 +32,12 @@
 
 use genu_core::contact::LCP;
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
+use genu_host::Side;
 use genu_host::device::qp_reference::solve_reference;
 use genu_host::device::reduce::{self, PriorTerms, Reduction, Weighting};
 use genu_host::io::implant::{body_weight_n, read_implant_csv};
 use genu_host::msk::forces::contact::{self, ContactForces, ForcesRun};
 use genu_host::msk::forces::{InverseDynamicsOptions, TrialRun};
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
 use genu_host::msk::static_opt::StaticOptConfig;
 use genu_host::msk::validate::{CompartmentAgreement, compartments, implant_curves, stance_curves};

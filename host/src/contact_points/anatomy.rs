@@ -17,7 +17,7 @@
 //! [`crate::contact_points::pose::gc::implant_to_genu`]`⁻¹`). It is only used to pick vertices and to supply the
 //! long axis (Y), which a distal femur or proximal tibia patch cannot give.
 //!
-//! [`Side::Left`] is handled by mirroring: the mesh is mirrored z → −z in the hint frame, the
+//! [`Side::Left`](crate::Side::Left) is handled by mirroring: the mesh is mirrored z → −z in the hint frame, the
 //! right-knee construction applied, and the result mirrored back. Z then points to the subject's
 //! right for both sides (lateral of a right knee, medial of a left one), the frame stays
 //! right-handed, and the host's z → −z mirroring of left-knee results gives right-knee
@@ -72,15 +72,6 @@ pub enum AnatomyError {
         /// What, with the values.
         what: String,
     },
-}
-
-/// Which knee.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
-    /// Right knee: lateral is +Z.
-    Right,
-    /// Left knee: mirrored (see the module docs).
-    Left,
 }
 
 /// An anatomical frame: origin (m) and unit axes, all in mesh coordinates.

@@ -68,10 +68,11 @@ use nalgebra::{
     DMatrix, DVector, Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
 };
 
+use crate::Side;
 use crate::io::trial::Markers;
 use crate::msk::forces::contact::ContactForces;
 use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
-use crate::msk::joint_centre::{JointCentreError, PelvisMarkers, Side, hip_centre_regression};
+use crate::msk::joint_centre::{JointCentreError, PelvisMarkers, hip_centre_regression};
 use crate::msk::muscle::angles::JointAngles;
 use crate::msk::muscle::{
     BodyMaps, MuscleError, MuscleSet, MusculotendonUnit, PelvisAnchor, SEGMENTS, SegmentLengths,
@@ -296,11 +297,7 @@ impl Leg {
             r_psis_m: at(rp)?,
             l_psis_m: at(lp)?,
         };
-        let other = match side {
-            Side::Right => Side::Left,
-            Side::Left => Side::Right,
-        };
-        let other_hip = hip_centre_regression(&landmarks, other)?
+        let other_hip = hip_centre_regression(&landmarks, side.opposite())?
             .centre_global_m
             .coords;
         Self::from_reference(model, &pose, &other_hip)
@@ -430,7 +427,7 @@ impl Weighting {
         forces: &crate::msk::forces::contact::ContactForces,
         side: Side,
     ) -> Option<Self> {
-        let sfx = crate::msk::muscle::scaling::suffix(side);
+        let sfx = side.osim_suffix();
         let mut sum = vec![0.0; forces.muscles.len()];
         let mut n = 0usize;
         for (_, s) in forces.solved() {
@@ -655,7 +652,7 @@ pub fn reduce(
         return Err(e.clone().into());
     }
     let side = leg.muscles.side;
-    let sfx = crate::msk::muscle::scaling::suffix(side);
+    let sfx = side.osim_suffix();
     // Every knee-crossing unit must be in a group.
     for u in leg.muscles.units.iter().filter(|u| crosses_knee(u)) {
         let in_group = specs

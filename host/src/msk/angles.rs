@@ -19,8 +19,8 @@
 
 use nalgebra::{DVector, Isometry3};
 
-use super::joint_centre::Side;
 use super::model::{Model, ModelError};
+use crate::Side;
 use crate::contact_points::pose::knee_angles_deg;
 
 /// The three angles of one joint (degrees; signs in the module docs).
@@ -56,10 +56,7 @@ fn joint(
 ) -> JointAngles {
     // knee_angles_deg takes the map of proximal coordinates into the distal frame.
     let a = knee_angles_deg(&(distal.inverse() * proximal));
-    let mirror = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
+    let mirror = side.lateral_z();
     JointAngles {
         flexion_deg: flexion_sign * a.flexion_deg,
         adduction_deg: mirror * a.adduction_deg,

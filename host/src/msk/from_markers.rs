@@ -34,10 +34,11 @@
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 use super::joint_centre::{
-    JointCentreError, PelvisMarkers, Side, cluster_frames, hip_centre_regression, paired_frames,
+    JointCentreError, PelvisMarkers, cluster_frames, hip_centre_regression, paired_frames,
     pelvis_frame, sara,
 };
 use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
+use crate::Side;
 use crate::io::trial::Markers;
 
 /// The labels path (a) needs.
@@ -65,10 +66,7 @@ impl MarkerLabels {
     /// `{S}Heel`, `{S}Toe`, `{S}MidfootMedial/Lateral/Superior`, `{S}Hindfoot`,
     /// `{S}ToeMedial/Lateral` with `S` = `R` or `L`.
     pub fn grand_challenge(side: Side) -> Self {
-        let s = match side {
-            Side::Right => "R",
-            Side::Left => "L",
-        };
+        let s = side.initial();
         let names = |list: &[&str]| list.iter().map(|n| format!("{s}{n}")).collect::<Vec<_>>();
         Self {
             pelvis_landmarks: ["RAsis", "LAsis", "RPsis", "LPsis"].map(String::from),

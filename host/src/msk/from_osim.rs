@@ -42,8 +42,8 @@
 
 use nalgebra::Vector3;
 
-use super::joint_centre::Side;
 use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
+use crate::Side;
 use crate::io::osim::kinematics::{BodyPoses, KinematicsError, default_pose};
 use crate::io::osim::markers::MarkerSet;
 use crate::io::osim::{Function, Joint, Model};
@@ -129,17 +129,14 @@ impl LegBodies {
     /// OpenSim's usual names (gait2392, DM, Rajagopal): `pelvis`, `femur_r`, `tibia_r`,
     /// `talus_r`, `toes_r` (`_l` on the left).
     pub fn opensim(side: Side) -> Self {
-        let s = match side {
-            Side::Right => "r",
-            Side::Left => "l",
-        };
+        let s = side.osim_suffix();
         Self {
             side,
             pelvis: "pelvis".into(),
-            femur: format!("femur_{s}"),
-            tibia: format!("tibia_{s}"),
-            talus: format!("talus_{s}"),
-            toes: format!("toes_{s}"),
+            femur: format!("femur{s}"),
+            tibia: format!("tibia{s}"),
+            talus: format!("talus{s}"),
+            toes: format!("toes{s}"),
         }
     }
 }
@@ -263,11 +260,7 @@ pub fn leg_landmarks(
     let knee = joint_to(model, &leg.tibia, "knee")?;
     let ankle = joint_to(model, &leg.talus, "ankle")?;
     let mtp = joint_to(model, &leg.toes, "toe joint")?;
-    let other_femur = LegBodies::opensim(match leg.side {
-        Side::Right => Side::Left,
-        Side::Left => Side::Right,
-    })
-    .femur;
+    let other_femur = LegBodies::opensim(leg.side.opposite()).femur;
     let other_hip = model
         .joints
         .iter()

@@ -24,6 +24,8 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit};
 use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
 
+use crate::Side;
+
 /// Relative singular value (to the largest) below which a direction of the stacked system counts
 /// as undetermined. Rounding in exact synthetic data gives ~1e-16; real motions that barely
 /// excite a direction give 1e-3..1e-1, which the caller judges from the singular values.
@@ -512,15 +514,6 @@ pub struct PelvisMarkers {
     pub l_psis_m: Point3<f64>,
 }
 
-/// Body side.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
-    /// Right.
-    Right,
-    /// Left.
-    Left,
-}
-
 /// The ISB pelvis frame (Wu et al. 2002) as the pose pelvis → lab: origin at the ASIS midpoint,
 /// `Z` from the left to the right ASIS, `X` anterior in the plane of the ASISs and the PSIS
 /// midpoint (perpendicular to `Z`), `Y = Z × X` superior.
@@ -585,10 +578,7 @@ pub fn hip_centre_regression(
         - nalgebra::center(&markers.r_psis_m, &markers.l_psis_m))
     .norm();
     let (pw_mm, pd_mm) = (pw_m * 1e3, pd_m * 1e3);
-    let lateral = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
+    let lateral = side.lateral_z();
     let centre_pelvis_m = Vector3::new(
         -0.24 * pd_mm - 9.9,
         -0.30 * pw_mm - 10.9,

@@ -168,9 +168,9 @@ pub fn retain_markers(reference: &mut ReferencePose, keep: impl Fn(&str) -> bool
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
+    use crate::Side;
     use crate::io::osim::markers::read_marker_set;
     use crate::msk::from_osim::from_osim;
-    use crate::msk::joint_centre::Side;
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
     /// gait2392's right leg, and a "static trial" of its own markers moved rigidly (the whole

@@ -40,9 +40,10 @@ use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector3};
 use super::MskError;
 use super::interpolation::{natural_point, natural_point_from_scs, natural_point_from_scs_distal};
 use super::joint::{self, Attached, Joint, SphereOnPlane};
-use super::joint_centre::{Side, rigid_fit};
+use super::joint_centre::rigid_fit;
 use super::reference::{ReferencePose, SegmentKind};
 use super::segment::{self, Q, SegmentParameters};
+use crate::Side;
 use crate::contact_points::spp::{SppError, SppGeometry, SppModel};
 
 /// The segments of a one-leg model, in coordinate order.

@@ -38,8 +38,8 @@ pub use angles::JointAngle;
 pub use path::{MusclePoint, MusculotendonUnit, PointLocation};
 pub use scaling::{BodyMap, BodyMaps, PelvisAnchor, SegmentLengths};
 
+use crate::Side;
 use crate::io::osim::Model;
-use crate::msk::joint_centre::Side;
 use crate::msk::{MskError, Q, SegmentParameters};
 
 /// Segments of the muscle model, in [`Q`] order.

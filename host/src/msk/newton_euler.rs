@@ -44,8 +44,8 @@ use super::MskError;
 use super::external::{Wrench, angular_velocity};
 use super::inertia::InertialParameters;
 use super::interpolation::point_matrix;
-use super::joint_centre::Side;
 use super::segment::{Q, SegmentParameters};
+use crate::Side;
 
 /// A segment's motion at one instant and its inertial parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -174,10 +174,7 @@ pub fn knee_loads(
     let rot: Matrix3<f64> = *shank.q.frame()?.rotation.to_rotation_matrix().matrix();
     let force_tibia_n = rot.transpose() * knee.force_n;
     let m = rot.transpose() * -knee.moment_nm;
-    let mirror = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
+    let mirror = side.lateral_z();
     Ok(KneeLoads {
         force_tibia_n,
         external_moment_tibia_nm: m,

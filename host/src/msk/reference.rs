@@ -28,7 +28,7 @@
 
 use nalgebra::Vector3;
 
-use super::joint_centre::Side;
+use crate::Side;
 
 /// Which body a segment is: fixes its place in the chain and which joints it takes part in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

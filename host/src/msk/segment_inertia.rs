@@ -45,8 +45,8 @@ use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 
 use super::MskError;
 use super::inertia::InertialParameters;
-use super::joint_centre::Side;
 use super::reference::SegmentKind;
+use crate::Side;
 
 /// Which of the paper's two tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
@@ -192,10 +192,7 @@ pub fn dumas2007(
         return Err(MskError::BadLength { length_m });
     }
     let r = dumas2007_row(segment, sex);
-    let mirror = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
+    let mirror = side.lateral_z();
     let mass_kg = r.mass_fraction * body_mass_kg;
     let c = r.com_fraction;
     let com_scs_m = Vector3::new(c[0], c[1], mirror * c[2]) * length_m;

@@ -100,19 +100,14 @@ pub(crate) fn fd_jacobian<const M: usize>(
 /// A standing synthetic leg (lab X anterior, Y up, Z to the right; metres) as a reference pose,
 /// with 5 pelvis, 3 thigh, 3 shank and 4 foot markers. A left leg is the mirror image through
 /// the sagittal plane, `w` kept pointing to the right (genu's SCS).
-pub(crate) fn synthetic_reference(
-    side: super::joint_centre::Side,
-) -> super::reference::ReferencePose {
-    use super::joint_centre::Side;
+pub(crate) fn synthetic_reference(side: crate::Side) -> super::reference::ReferencePose {
     use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
+    use crate::Side;
     let m = |p: [f64; 3]| match side {
         Side::Right => Vector3::new(p[0], p[1], p[2]),
         Side::Left => Vector3::new(p[0], p[1], -p[2]),
     };
-    let prefix = match side {
-        Side::Right => "R",
-        Side::Left => "L",
-    };
+    let prefix = side.initial();
     let z = Vector3::z();
     let hip = m([-0.07, 0.92, 0.08]);
     let knee = m([-0.06, 0.52, 0.09]);
@@ -125,10 +120,7 @@ pub(crate) fn synthetic_reference(
             .collect::<Vec<_>>()
     };
     let mut pelvis_markers = markers(&[("Asis", [0.0, 1.0, 0.12]), ("Psis", [-0.16, 1.03, 0.05])]);
-    let other = match side {
-        Side::Right => "L",
-        Side::Left => "R",
-    };
+    let other = side.opposite().initial();
     pelvis_markers.push((format!("{other}Asis"), m([0.0, 1.0, -0.12])));
     pelvis_markers.push((format!("{other}Psis"), m([-0.16, 1.03, -0.05])));
     pelvis_markers.push(("Sacral".into(), m([-0.18, 1.02, 0.0])));

@@ -9,14 +9,14 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use genu_host::Side;
 use genu_host::io::implant::body_weight_n;
 use genu_host::io::sto::{Table, write_sto};
 use genu_host::msk::forces::contact::{self, ForcesRun};
 use genu_host::msk::forces::inverse_dynamics::{InverseDynamicsOptions, JW_BODY_MASS_KG};
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::static_opt::StaticOptConfig;
 
-use crate::kinematics::{KneeChoice, SideChoice, knee_model};
+use crate::kinematics::{KneeChoice, knee_model};
 
 /// The trial run when none is given (in the data directory).
 pub const DEFAULT_TRIAL: &str = "gc4-jw/jw_ngait_og3.c3d";
@@ -51,7 +51,7 @@ pub struct ModelArgs {
     pub trajectory: Option<PathBuf>,
     /// The leg.
     #[arg(long, value_enum, default_value = "right")]
-    pub side: SideChoice,
+    pub side: Side,
     /// The OpenSim model of the muscles (gait2392). Default: the data directory's.
     #[arg(long, value_name = "OSIM")]
     pub osim: Option<PathBuf>,
@@ -64,10 +64,7 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// The leg.
     pub fn side(&self) -> Side {
-        match self.side {
-            SideChoice::Right => Side::Right,
-            SideChoice::Left => Side::Left,
-        }
+        self.side
     }
 
     /// The inverse-dynamics options (JW's, with this mass and leg).
@@ -391,10 +388,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         );
         let source = format!(
             "source: {shown}, {} leg, {} kg, {window}",
-            match side {
-                Side::Right => "right",
-                Side::Left => "left",
-            },
+            side.name(),
             mass_kg
         );
         let command = format!(

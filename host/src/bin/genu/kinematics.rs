@@ -6,13 +6,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use genu_core::contact::LCP;
+use genu_host::Side;
 use genu_host::io::c3d::read_c3d;
 use genu_host::io::implant::read_implant_csv;
 use genu_host::io::sto::{Table, write_sto};
 use genu_host::io::trial::DEFAULT_COP_THRESHOLD_N;
 use genu_host::msk::angles::leg_angles;
 use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::stance::detect_stance;
@@ -44,15 +44,6 @@ impl KneeChoice {
     }
 }
 
-/// The leg.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SideChoice {
-    /// Right leg.
-    Right,
-    /// Left leg.
-    Left,
-}
-
 /// The arguments of `genu kinematics`.
 #[derive(Debug, clap::Args)]
 pub struct KinematicsArgs {
@@ -75,7 +66,7 @@ pub struct KinematicsArgs {
     trajectory: Option<PathBuf>,
     /// The leg.
     #[arg(long, value_enum, default_value = "right")]
-    side: SideChoice,
+    side: Side,
 }
 
 fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
@@ -119,10 +110,7 @@ pub fn knee_model(choice: KneeChoice, trajectory: Option<&Path>) -> Result<KneeM
 
 /// Runs `genu kinematics`.
 pub fn run(args: &KinematicsArgs) -> Result<()> {
-    let side = match args.side {
-        SideChoice::Right => Side::Right,
-        SideChoice::Left => Side::Left,
-    };
+    let side = args.side;
     let knee = knee_model(args.knee, args.trajectory.as_deref())?;
     let trial =
         read_c3d(&args.trial).with_context(|| format!("cannot read {}", args.trial.display()))?;
@@ -201,7 +189,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         "ankle_adduction",
         "ankle_rotation",
     ];
-    let suffix = if side == Side::Right { "_r" } else { "_l" };
+    let suffix = side.osim_suffix();
     let mut labels_mot = vec!["time".to_string()];
     labels_mot.extend(names.iter().map(|n| format!("{n}{suffix}")));
     let mut columns = vec![

@@ -16,12 +16,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use genu_core::contact::{LCP, Trajectory};
 use genu_core::estimator::DEFAULT_GROUPS;
+use genu_host::Side;
 use genu_host::device::reduce::{
     self, DEFAULT_GROUPS as GROUP_SPECS, Leg, PriorTerms, Reduction, Weighting,
 };
 use genu_host::msk::forces::InverseDynamicsOptions;
 use genu_host::msk::forces::contact::{self, ForcesRun};
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::model::KneeModel;
 use genu_host::msk::static_opt::StaticOptConfig;
 

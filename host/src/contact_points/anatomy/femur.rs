@@ -17,7 +17,8 @@
 use nalgebra::{Isometry3, Vector3};
 
 use super::local::Local;
-use super::{AnatomyError, Frame, Side, Sphere, fit_sphere};
+use super::{AnatomyError, Frame, Sphere, fit_sphere};
+use crate::Side;
 use crate::io::mesh::TriMesh;
 
 /// Fewest vertices per condyle.

@@ -4,7 +4,8 @@ use std::collections::HashMap;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use super::{AnatomyError, Frame, Side};
+use super::{AnatomyError, Frame};
+use crate::Side;
 use crate::io::mesh::TriMesh;
 
 /// Vertices, unit normals and areas in right-knee hint coordinates.

@@ -4,6 +4,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::sphere::fit_sphere_algebraic;
 use super::*;
+use crate::Side;
 use crate::contact_points::pose::gc::implant_to_genu;
 use crate::data_or_skip;
 use crate::io::mesh::{LengthUnit, TriMesh};

@@ -14,7 +14,8 @@
 use nalgebra::{Isometry3, Vector3};
 
 use super::local::Local;
-use super::{AnatomyError, Frame, Side};
+use super::{AnatomyError, Frame};
+use crate::Side;
 use crate::io::mesh::TriMesh;
 
 /// Fewest vertices per compartment.

@@ -38,6 +38,7 @@ use std::path::PathBuf;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
+use crate::Side;
 use crate::device::stream::StreamSample;
 use crate::io::c3d::{C3dError, read_c3d};
 use crate::io::trial::{DEFAULT_COP_THRESHOLD_N, Trial};
@@ -48,7 +49,6 @@ use crate::msk::derivatives::{
 use crate::msk::external::{GroundReactionError, Wrench, filtered_ground_reaction};
 use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
 use crate::msk::inertia::InertialParameters;
-use crate::msk::joint_centre::Side;
 use crate::msk::mko::{FrameStatus, Kinematics, MkoError, MkoOptions, solve_trial};
 use crate::msk::model::{KneeModel, Model, ModelError};
 use crate::msk::newton_euler::{KneeLoads, SegmentMotion, knee_loads};
@@ -267,13 +267,6 @@ impl KneeInverseDynamics {
     }
 }
 
-fn side_name(side: Side) -> &'static str {
-    match side {
-        Side::Right => "right",
-        Side::Left => "left",
-    }
-}
-
 /// The model's constraint Jacobian at `q`, the knee points at `q`'s own flexion.
 fn jacobian(model: &Model, q: &DVector<f64>) -> Result<DMatrix<f64>, MskError> {
     let flexion = model.knee_flexion_rad(q).map_err(|e| match e {
@@ -310,7 +303,7 @@ pub fn knee_inverse_dynamics(
     let stance = detect_stance(trial, foot_markers, options.threshold_n).ok_or_else(|| {
         ForcesError::NoStance {
             path: path(),
-            side: side_name(options.side),
+            side: options.side.name(),
             threshold_n: options.threshold_n,
         }
     })?;

@@ -1,7 +1,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use super::*;
-use crate::msk::joint_centre::Side;
+use crate::Side;
 use crate::msk::model::KneeModel;
 use crate::msk::model::tests::project;
 use crate::msk::segment::Q;

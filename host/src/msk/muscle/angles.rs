@@ -18,6 +18,7 @@
 use nalgebra::{SVector, Vector3};
 
 use super::{COORDINATES, MuscleError, SEGMENTS};
+use crate::Side;
 use crate::msk::{MskError, Q};
 
 /// Step of the central differences of the gradient (module docs).
@@ -35,9 +36,9 @@ pub enum JointAngle {
 impl JointAngle {
     /// The angle for an OpenSim coordinate name (`hip_flexion_r`, `knee_angle_l`, …).
     pub fn from_coordinate(name: &str) -> Option<Self> {
-        let base = name
-            .strip_suffix("_r")
-            .or_else(|| name.strip_suffix("_l"))?;
+        let base = Side::BOTH
+            .iter()
+            .find_map(|side| name.strip_suffix(side.osim_suffix()))?;
         match base {
             "hip_flexion" => Some(Self::HipFlexion),
             "knee_angle" => Some(Self::Knee),

@@ -30,9 +30,9 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{MuscleError, SEGMENTS};
+use crate::Side;
 use crate::contact_points::pose::opensim::joint_parent_from_child;
 use crate::io::osim::Model;
-use crate::msk::joint_centre::Side;
 
 /// A body's place in a segment's SCS (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -176,7 +176,7 @@ impl BodyMaps {
         lengths: &SegmentLengths,
         pelvis: &PelvisAnchor,
     ) -> Result<Self, MuscleError> {
-        let sfx = suffix(side);
+        let sfx = side.osim_suffix();
         let zero = |_: &str| Some(0.0);
         let joint_x = |name: &str| {
             let j = model
@@ -193,7 +193,7 @@ impl BodyMaps {
             })
         };
         let hip = joint_x(&format!("hip{sfx}"))?.translation.vector;
-        let other = joint_x(&format!("hip{}", suffix(other_side(side))))?
+        let other = joint_x(&format!("hip{}", side.opposite().osim_suffix()))?
             .translation
             .vector;
         let knee = joint_x(&format!("knee{sfx}"))?.translation.vector;
@@ -252,23 +252,8 @@ impl BodyMaps {
     }
 }
 
-/// `_r` or `_l`, gait2392's body and coordinate suffixes.
-pub fn suffix(side: Side) -> &'static str {
-    match side {
-        Side::Right => "_r",
-        Side::Left => "_l",
-    }
-}
-
-fn other_side(side: Side) -> Side {
-    match side {
-        Side::Right => Side::Left,
-        Side::Left => Side::Right,
-    }
-}
-
 /// The leg's bodies in gait2392 (a muscle with a point on one of them belongs to the leg).
 pub fn leg_bodies(side: Side) -> [String; 5] {
-    let sfx = suffix(side);
+    let sfx = side.osim_suffix();
     ["femur", "tibia", "talus", "calcn", "toes"].map(|b| format!("{b}{sfx}"))
 }

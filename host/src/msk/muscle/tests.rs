@@ -389,7 +389,8 @@ fn left_leg_lengths_mirror_the_right() {
         let lr = right.lengths_m(&leg(hip, knee).0).unwrap();
         let ll = left.lengths_m(&leg_at(-0.085, hip, knee).0).unwrap();
         for (j, u) in right.units.iter().enumerate() {
-            let mirror = u.name.strip_suffix("_r").unwrap().to_string() + "_l";
+            let base = u.name.strip_suffix(Side::Right.osim_suffix()).unwrap();
+            let mirror = format!("{base}{}", Side::Left.osim_suffix());
             let k = left.index_of(&mirror).unwrap();
             worst = worst.max((lr[j] - ll[k]).abs());
         }
