@@ -7,7 +7,7 @@
 //! - [`read_poses`]: a file into a sequence; the format is detected from the content (below).
 //!   - [`gc`]: the Grand Challenge fluoroscopy table (`Fluoroscopic_Gait_Data.sto`);
 //!   - [`opensim`]: an OpenSim coordinate table evaluated through a CustomJoint of a model
-//!     ([`opensim::joint_parent_from_child`] is the SpatialTransform);
+//!     ([`crate::io::osim::kinematics::joint_parent_from_child`] is the SpatialTransform);
 //!   - [`csv`]: genu's own pose CSV of 4×4 matrices, written by [`write_pose_csv`].
 //! - [`flexion_deg`] and [`knee_angles_deg`]: the knee angle convention, in one place
 //!   ([`femur_to_tibia_from_angles`] is its inverse).
@@ -59,7 +59,7 @@ pub mod squat;
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::io::mesh::TriMesh;
 use crate::io::osim::OsimError;
@@ -418,22 +418,6 @@ pub fn transform_mesh(mesh: &TriMesh, transform: &Isometry3<f64>) -> TriMesh {
         })
         .collect();
     TriMesh::new(vertices_m, mesh.triangles.clone())
-}
-
-/// An isometry from a rotation matrix taken as exact (callers check orthonormality) and a
-/// translation.
-pub(crate) fn isometry(rotation: Matrix3<f64>, translation_m: Vector3<f64>) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::from(translation_m),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation)),
-    )
-}
-
-/// A matrix from its rows (`osim::rotation_xyz` and friends are rows first).
-pub(crate) fn rows_to_matrix(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
-    Matrix3::new(
-        r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
-    )
 }
 
 /// `max |RᵀR − I|` and `det R`.

@@ -48,6 +48,7 @@ use std::path::{Path, PathBuf};
 
 pub use body::{Body, BodyFrame};
 pub use frame::{FrameOffset, Rotation, rotation_xyz, xyz_angles};
+pub(crate) use frame::{isometry, rows_to_matrix};
 pub use function::{Function, Spline, SplineError, SplineKind};
 pub use joint::{Coordinate, Joint, JointKind, MotionType, SpatialTransform, TransformAxis};
 pub use muscle::{Muscle, PathPoint, PathPointKind};

@@ -264,7 +264,7 @@ fn isometry_from(m: &Matrix4<f64>, path: &Path, row: &str) -> Result<Isometry3<f
         });
     }
     let t = Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
-    Ok(super::isometry(r, t))
+    Ok(crate::io::osim::isometry(r, t))
 }
 
 /// Why a label cannot be written to (or was not read from) a CSV line, if it cannot.

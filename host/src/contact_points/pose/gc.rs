@@ -120,8 +120,8 @@ pub fn from_table(table: &Table, path: &Path) -> Result<PoseSequence, PoseError>
                 value: time,
             });
         }
-        let r = super::rows_to_matrix(&rotation_xyz([v[3], v[4], v[5]]));
-        let femur_to_tibia = super::isometry(r, Vector3::new(v[0], v[1], v[2]));
+        let r = crate::io::osim::rows_to_matrix(&rotation_xyz([v[3], v[4], v[5]]));
+        let femur_to_tibia = crate::io::osim::isometry(r, Vector3::new(v[0], v[1], v[2]));
         frames.push(PoseFrame {
             label: format!("{time} %"),
             time,

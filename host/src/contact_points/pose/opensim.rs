@@ -11,123 +11,21 @@
 //! The joint whose coordinates appear most often among the columns (ties are an error; name it
 //! with [`read_opensim_poses`]). Every coordinate it uses must have a column.
 //!
-//! # The transform ([`joint_parent_from_child`])
-//! OpenSim's CustomJoint (Simbody's function-based mobilizer) moves the child offset frame C
-//! relative to the parent offset frame P by its SpatialTransform:
-//! - the three rotations, in order, each by `function(coordinate)` rad about its unit axis as
-//!   rotated by the previous ones (a body-fixed sequence): `R = R1 · R2 · R3`;
-//! - then the translations `p = Σ function_i(coordinate_i) · axis_i`, along axes fixed in P.
-//!
-//! With the offsets (P in the parent body, C in the child body),
-//! `X_parent←child = P · [R | p] · C⁻¹` maps child-body points into the parent body. The parent of
-//! a knee joint is normally the femur, so `femur_to_tibia = X_parent←child⁻¹`; when the child body
-//! is named like a femur (`femur` in its name, any case) and the parent like a tibia, it is
-//! `X_parent←child` itself.
+//! # The transform
+//! The joint's `X_parent←child` at the row's coordinates maps child-body points into the parent
+//! body ([`joint_parent_from_child`], OpenSim's CustomJoint). The parent of a knee joint is
+//! normally the femur, so `femur_to_tibia = X_parent←child⁻¹`; when the child body is named like
+//! a femur (`femur` in its name, any case) and the parent like a tibia, it is `X_parent←child`
+//! itself.
 
 use std::path::Path;
 
-use nalgebra::{Isometry3, Rotation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::Isometry3;
 
 use super::{PoseError, PoseFormat, PoseFrame, PoseSequence};
-use crate::io::osim::{FrameOffset, Joint, Model, MotionType, TransformAxis};
+use crate::io::osim::kinematics::joint_parent_from_child;
+use crate::io::osim::{Joint, Model, MotionType};
 use crate::io::sto::Table;
-
-/// Why a joint could not be evaluated.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum JointError {
-    /// The joint has no SpatialTransform (it is not a CustomJoint).
-    #[error("joint `{joint}` is not a CustomJoint (no SpatialTransform)")]
-    NotCustom {
-        /// The joint.
-        joint: String,
-    },
-    /// A transform axis needs a coordinate without a value.
-    #[error("joint `{joint}` needs coordinate `{coordinate}`, which has no value")]
-    MissingCoordinate {
-        /// The joint.
-        joint: String,
-        /// The coordinate.
-        coordinate: String,
-    },
-    /// A transform axis that moves has a zero or non-finite direction.
-    #[error("joint `{joint}`: {axis} has no direction ({direction:?})")]
-    BadAxis {
-        /// The joint.
-        joint: String,
-        /// `rotation1` … `translation3`.
-        axis: String,
-        /// The axis as written.
-        direction: [f64; 3],
-    },
-}
-
-/// The rigid transform of an offset frame: frame coordinates → body coordinates.
-pub fn offset_isometry(offset: &FrameOffset) -> Isometry3<f64> {
-    super::isometry(
-        super::rows_to_matrix(&offset.rotation()),
-        Vector3::from(offset.translation_m),
-    )
-}
-
-/// `X_parent←child` of a CustomJoint (module docs) at the coordinate values `value_of(name)`
-/// (SI: rad, m).
-pub fn joint_parent_from_child(
-    joint: &Joint,
-    value_of: &dyn Fn(&str) -> Option<f64>,
-) -> Result<Isometry3<f64>, JointError> {
-    let st = joint
-        .spatial_transform
-        .as_ref()
-        .ok_or_else(|| JointError::NotCustom {
-            joint: joint.name.clone(),
-        })?;
-    let mut rotation = Rotation3::identity();
-    for axis in &st.rotations {
-        if let Some((direction, angle)) = axis_motion(joint, axis, value_of)? {
-            rotation *= Rotation3::from_axis_angle(&direction, angle);
-        }
-    }
-    let mut p = Vector3::zeros();
-    for axis in &st.translations {
-        if let Some((direction, length)) = axis_motion(joint, axis, value_of)? {
-            p += direction.into_inner() * length;
-        }
-    }
-    let x_joint = Isometry3::from_parts(p.into(), UnitQuaternion::from_rotation_matrix(&rotation));
-    Ok(offset_isometry(&joint.parent) * x_joint * offset_isometry(&joint.child).inverse())
-}
-
-/// A transform axis's unit direction and displacement (rad or m).
-type AxisMotion = Option<(Unit<Vector3<f64>>, f64)>;
-
-/// The unit axis and displacement of one transform axis, or `None` when it stays at zero.
-fn axis_motion(
-    joint: &Joint,
-    axis: &TransformAxis,
-    value_of: &dyn Fn(&str) -> Option<f64>,
-) -> Result<AxisMotion, JointError> {
-    let x = match &axis.coordinate {
-        Some(c) => value_of(c).ok_or_else(|| JointError::MissingCoordinate {
-            joint: joint.name.clone(),
-            coordinate: c.clone(),
-        })?,
-        None => 0.0,
-    };
-    let amount = axis.function.value(x);
-    if amount == 0.0 {
-        return Ok(None);
-    }
-    let v = Vector3::from(axis.axis);
-    let norm = v.norm();
-    if !(norm > 0.0 && norm.is_finite()) {
-        return Err(JointError::BadAxis {
-            joint: joint.name.clone(),
-            axis: axis.name.clone(),
-            direction: axis.axis,
-        });
-    }
-    Ok(Some((Unit::new_unchecked(v / norm), amount)))
-}
 
 /// Whether `femur_to_tibia` is `X_parent←child` itself (femur child, tibia parent).
 fn parent_is_tibia(joint: &Joint) -> bool {

@@ -312,7 +312,7 @@ fn custom_joint_is_body_fixed_rotations_then_parent_frame_translations_between_o
         "t" => Some(t),
         _ => None,
     };
-    let x = opensim::joint_parent_from_child(&joint, &value_of).unwrap();
+    let x = crate::io::osim::kinematics::joint_parent_from_child(&joint, &value_of).unwrap();
     // By hand: Rz(−a) then, about the rotated x, Rx(b); translation (t, t/2, 0.004) in P.
     let r = Rotation3::from_axis_angle(&Vector3::z_axis(), -a)
         * Rotation3::from_axis_angle(&Vector3::x_axis(), b);
@@ -342,7 +342,9 @@ fn custom_joint_is_body_fixed_rotations_then_parent_frame_translations_between_o
             < 1e-14
     );
     // A missing coordinate is an error naming it.
-    let e = opensim::joint_parent_from_child(&joint, &|n: &str| (n != "t").then_some(0.1));
+    let e = crate::io::osim::kinematics::joint_parent_from_child(&joint, &|n: &str| {
+        (n != "t").then_some(0.1)
+    });
     assert!(e.unwrap_err().to_string().contains("`t`"));
 }
 

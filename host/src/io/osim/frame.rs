@@ -7,6 +7,8 @@
 
 use std::collections::HashMap;
 
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
 use super::body::Body;
 
 /// A frame fixed to `body`, offset from the body's own frame.
@@ -213,6 +215,22 @@ impl FrameResolver {
         };
         found.ok_or_else(|| format!("no body or frame '{path}' in the model"))
     }
+}
+
+/// An isometry from a rotation matrix taken as exact (callers check orthonormality) and a
+/// translation.
+pub(crate) fn isometry(rotation: Matrix3<f64>, translation_m: Vector3<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(translation_m),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation)),
+    )
+}
+
+/// A matrix from its rows (`osim::rotation_xyz` and friends are rows first).
+pub(crate) fn rows_to_matrix(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::new(
+        r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+    )
 }
 
 #[cfg(test)]

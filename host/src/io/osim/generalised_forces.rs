@@ -38,7 +38,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::{Function, Joint, frame::xyz_angles};
-use crate::contact_points::pose::opensim::offset_isometry;
+use crate::io::osim::kinematics::offset_isometry;
 
 /// Why a joint's generalised forces or coordinates could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -242,7 +242,7 @@ mod tests {
     use nalgebra::Isometry3;
 
     use super::*;
-    use crate::contact_points::pose::opensim::joint_parent_from_child;
+    use crate::io::osim::kinematics::joint_parent_from_child;
     use crate::io::osim::{
         Coordinate, FrameOffset, JointKind, MotionType, SpatialTransform, Spline, TransformAxis,
     };

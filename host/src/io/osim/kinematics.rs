@@ -3,19 +3,125 @@
 //!
 //! Starting from the ground (identity), each joint places its child body from its parent body:
 //! `X_ground←child = X_ground←parent · X_parent←child`, with `X_parent←child = P · [R | p] · C⁻¹`
-//! (parent offset `P`, the joint's own motion `[R | p]`, child offset `C`; see
-//! [`crate::contact_points::pose::opensim`], whose [`joint_parent_from_child`] evaluates a CustomJoint). A
-//! `WeldJoint` has no motion (`P · C⁻¹`). Other joint classes are refused: the models genu reads
-//! (gait2392, DM, Lenhart) use only these two.
+//! (parent offset `P`, the joint's own motion `[R | p]`, child offset `C`). A `WeldJoint` has no
+//! motion (`P · C⁻¹`). Other joint classes are refused: the models genu reads (gait2392, DM,
+//! Lenhart) use only these two.
+//!
+//! # A CustomJoint ([`joint_parent_from_child`])
+//! OpenSim's CustomJoint (Simbody's function-based mobilizer) moves the child offset frame C
+//! relative to the parent offset frame P by its SpatialTransform:
+//! - the three rotations, in order, each by `function(coordinate)` rad about its unit axis as
+//!   rotated by the previous ones (a body-fixed sequence): `R = R1 · R2 · R3`;
+//! - then the translations `p = Σ function_i(coordinate_i) · axis_i`, along axes fixed in P.
+//!
+//! With the offsets (P in the parent body, C in the child body), `X_parent←child = P · [R | p] ·
+//! C⁻¹` maps child-body points into the parent body ([`offset_isometry`] gives P and C).
 //!
 //! Joints are applied in whatever order makes their parent known first, so the file order does not
 //! matter. A body that is the child of two joints (a closed loop) is an error; a body no joint
 //! connects to the ground has no pose ([`BodyPoses::ground_from_body`] returns `None`).
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Rotation3, Unit, UnitQuaternion, Vector3};
 
-use super::{FrameOffset, JointKind, Model};
-use crate::contact_points::pose::opensim::{joint_parent_from_child, offset_isometry};
+use super::frame::{isometry, rows_to_matrix};
+use super::{FrameOffset, Joint, JointKind, Model, TransformAxis};
+
+/// Why a joint could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JointError {
+    /// The joint has no SpatialTransform (it is not a CustomJoint).
+    #[error("joint `{joint}` is not a CustomJoint (no SpatialTransform)")]
+    NotCustom {
+        /// The joint.
+        joint: String,
+    },
+    /// A transform axis needs a coordinate without a value.
+    #[error("joint `{joint}` needs coordinate `{coordinate}`, which has no value")]
+    MissingCoordinate {
+        /// The joint.
+        joint: String,
+        /// The coordinate.
+        coordinate: String,
+    },
+    /// A transform axis that moves has a zero or non-finite direction.
+    #[error("joint `{joint}`: {axis} has no direction ({direction:?})")]
+    BadAxis {
+        /// The joint.
+        joint: String,
+        /// `rotation1` … `translation3`.
+        axis: String,
+        /// The axis as written.
+        direction: [f64; 3],
+    },
+}
+
+/// The rigid transform of an offset frame: frame coordinates → body coordinates.
+pub fn offset_isometry(offset: &FrameOffset) -> Isometry3<f64> {
+    isometry(
+        rows_to_matrix(&offset.rotation()),
+        Vector3::from(offset.translation_m),
+    )
+}
+
+/// `X_parent←child` of a CustomJoint (module docs) at the coordinate values `value_of(name)`
+/// (SI: rad, m).
+pub fn joint_parent_from_child(
+    joint: &Joint,
+    value_of: &dyn Fn(&str) -> Option<f64>,
+) -> Result<Isometry3<f64>, JointError> {
+    let st = joint
+        .spatial_transform
+        .as_ref()
+        .ok_or_else(|| JointError::NotCustom {
+            joint: joint.name.clone(),
+        })?;
+    let mut rotation = Rotation3::identity();
+    for axis in &st.rotations {
+        if let Some((direction, angle)) = axis_motion(joint, axis, value_of)? {
+            rotation *= Rotation3::from_axis_angle(&direction, angle);
+        }
+    }
+    let mut p = Vector3::zeros();
+    for axis in &st.translations {
+        if let Some((direction, length)) = axis_motion(joint, axis, value_of)? {
+            p += direction.into_inner() * length;
+        }
+    }
+    let x_joint = Isometry3::from_parts(p.into(), UnitQuaternion::from_rotation_matrix(&rotation));
+    Ok(offset_isometry(&joint.parent) * x_joint * offset_isometry(&joint.child).inverse())
+}
+
+/// A transform axis's unit direction and displacement (rad or m).
+type AxisMotion = Option<(Unit<Vector3<f64>>, f64)>;
+
+/// The unit axis and displacement of one transform axis, or `None` when it stays at zero.
+fn axis_motion(
+    joint: &Joint,
+    axis: &TransformAxis,
+    value_of: &dyn Fn(&str) -> Option<f64>,
+) -> Result<AxisMotion, JointError> {
+    let x = match &axis.coordinate {
+        Some(c) => value_of(c).ok_or_else(|| JointError::MissingCoordinate {
+            joint: joint.name.clone(),
+            coordinate: c.clone(),
+        })?,
+        None => 0.0,
+    };
+    let amount = axis.function.value(x);
+    if amount == 0.0 {
+        return Ok(None);
+    }
+    let v = Vector3::from(axis.axis);
+    let norm = v.norm();
+    if !(norm > 0.0 && norm.is_finite()) {
+        return Err(JointError::BadAxis {
+            joint: joint.name.clone(),
+            axis: axis.name.clone(),
+            direction: axis.axis,
+        });
+    }
+    Ok(Some((Unit::new_unchecked(v / norm), amount)))
+}
 
 /// Why the body poses could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -114,7 +114,7 @@ impl MusculotendonUnit {
                 })
             };
             // A path point may be given in an offset frame of its body: fold that in first.
-            let frame = crate::contact_points::pose::opensim::offset_isometry(&p.frame);
+            let frame = crate::io::osim::kinematics::offset_isometry(&p.frame);
             let (location, active_when) = match &p.kind {
                 PathPointKind::Fixed { location_m }
                 | PathPointKind::Conditional { location_m, .. } => {

@@ -31,8 +31,8 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::{MuscleError, SEGMENTS};
 use crate::Side;
-use crate::contact_points::pose::opensim::joint_parent_from_child;
 use crate::io::osim::Model;
+use crate::io::osim::kinematics::joint_parent_from_child;
 
 /// A body's place in a segment's SCS (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
