@@ -17,7 +17,7 @@
 //!   [`crate::contact_points::trajectory::fit`], the same fit as measured contact points get
 //!   ([`SppTrajectory`]: the postures and the fit, whose
 //!   [`genu_core::contact::Trajectory`] is validated). [`SppPose::frame_contact`] gives a
-//!   posture as a [`FrameContact`] for the fit and for [`crate::plot::contact_paths`].
+//!   posture as a [`FrameContact`] for the fit and for the contact-path plots.
 //!
 //! # Mechanism (Feikes, O'Connor & Zavatsky 2003, J Biomech 36:125–129)
 //! Five constraints on the six-degree-of-freedom femur→tibia pose leave one degree of freedom,

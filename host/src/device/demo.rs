@@ -15,8 +15,8 @@
 //!   medial, lateral and total contact forces in body weights,
 //!   `peak_bw = max over solved, fresh estimates of force_n / body_weight_n`
 //!   (`body_weight_n` from the configuration's reduced model).
-//! - [`write_outputs`]: the estimates CSV (`link::replay::write_csv`'s columns) and a PNG of the
-//!   three forces in body weights over time ([`plot::force_curves`]).
+//! - [`write_csv`]: the estimates CSV (`link::replay::write_csv`'s columns); [`forces_bw`] and
+//!   [`plot_title`]: what `genu demo` draws, the three forces in body weights over time.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -32,7 +32,6 @@ use crate::device::fault_injector::{FaultCounts, FaultInjector, FaultRates};
 use crate::device::link::replay::{self, ReplaySummary};
 use crate::device::link::{self, DeviceOptions, LinkError, Session, StreamOptions, StreamRecord};
 use crate::device::stream::{self, StreamError, StreamSample};
-use crate::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, PlotError, Series, TOTAL_COLOUR};
 
 /// The recorded-gait stream fixture (JW og3), in [`fixtures_dir`].
 pub const STREAM_FIXTURE: &str = "jw-og3-stream.csv";
@@ -47,7 +46,7 @@ pub const SYNTHETIC_RATE_HZ: u32 = 500;
 pub const SYNTHETIC_SAMPLES: u32 = 1100;
 /// Environment variable that overrides [`fixtures_dir`].
 pub const FIXTURES_ENV: &str = "GENU_FIXTURES";
-/// File names written by [`write_outputs`] in the output directory.
+/// File names of `genu demo`'s outputs in its output directory.
 pub const CSV_NAME: &str = "demo-estimates.csv";
 /// See [`CSV_NAME`].
 pub const PLOT_NAME: &str = "demo-forces.png";
@@ -93,9 +92,6 @@ pub enum DemoError {
         /// Why.
         source: std::io::Error,
     },
-    /// The plot could not be drawn.
-    #[error(transparent)]
-    Plot(#[from] PlotError),
     /// No sample was solved, so there is nothing to summarise or draw.
     #[error("no sample of {0} was solved by the device")]
     NothingSolved(String),
@@ -346,22 +342,27 @@ fn peaks_bw(record: &StreamRecord, body_weight_n: f32) -> Option<(PeaksBw, u64)>
     ))
 }
 
-/// Writes [`CSV_NAME`] and [`PLOT_NAME`] into `dir` (created if needed); returns their paths.
+/// Writes [`CSV_NAME`] into `dir` (created if needed); returns its path.
 ///
 /// # Errors
-/// [`DemoError::OutDir`], the CSV's [`LinkError::Csv`] or the plot's [`PlotError`].
-pub fn write_outputs(
+/// [`DemoError::OutDir`] or the CSV's [`LinkError::Csv`].
+pub fn write_csv(
     dir: &Path,
     inputs: &DemoInputs,
     report: &DemoReport,
-) -> Result<(PathBuf, PathBuf), DemoError> {
+) -> Result<PathBuf, DemoError> {
     std::fs::create_dir_all(dir).map_err(|source| DemoError::OutDir {
         path: dir.to_path_buf(),
         source,
     })?;
     let csv = dir.join(CSV_NAME);
     replay::write_csv(&csv, &inputs.samples, &report.record)?;
-    let png = dir.join(PLOT_NAME);
+    Ok(csv)
+}
+
+/// The solved, fresh estimates over time (what [`PLOT_NAME`] shows): the samples' times (s)
+/// and the medial, lateral and total forces in body weights.
+pub fn forces_bw(inputs: &DemoInputs, report: &DemoReport) -> (Vec<f64>, [Vec<f64>; 3]) {
     let w = f64::from(report.body_weight_n);
     let mut x = Vec::new();
     let mut y = [Vec::new(), Vec::new(), Vec::new()];
@@ -373,13 +374,12 @@ pub fn write_outputs(
             }
         }
     }
-    let [medial, lateral, total] = y;
-    let series = [
-        Series::new("medial", x.clone(), medial, MEDIAL_COLOUR).with_peaks(Peaks::Global),
-        Series::new("lateral", x.clone(), lateral, LATERAL_COLOUR).with_peaks(Peaks::Global),
-        Series::new("total", x, total, TOTAL_COLOUR).with_peaks(Peaks::Global),
-    ];
-    let title = format!(
+    (x, y)
+}
+
+/// The title of [`PLOT_NAME`]: `device in the loop:` and the stream's file name.
+pub fn plot_title(inputs: &DemoInputs) -> String {
+    format!(
         "device in the loop: {}",
         match &inputs.stream_source {
             Source::File(p) => p.file_name().map_or_else(
@@ -388,9 +388,7 @@ pub fn write_outputs(
             ),
             Source::BuiltIn(_) => "synthetic gait".to_owned(),
         }
-    );
-    plot::force_curves(&series, "time (s)", "contact force (BW)", &title, &png)?;
-    Ok((csv, png))
+    )
 }
 
 #[cfg(test)]

@@ -559,3 +559,18 @@ fn dm_insert_outline_bounds_the_articular_surface_and_plots() {
     assert_eq!(png_size(&out), CONTACT_SIZE_PX);
     keep(&out);
 }
+
+#[test]
+fn spp_paths_plot_through_the_shared_frame_contacts() {
+    let t = crate::contact_points::spp::feikes2003_trajectory().unwrap();
+    let frames: Vec<_> = t
+        .poses
+        .iter()
+        .map(crate::contact_points::spp::SppPose::frame_contact)
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("spp_feikes2003.png");
+    contact_paths(&frames, &[], "SPP (Feikes 2003), 0–100° flexion", &out).unwrap();
+    assert!(std::fs::metadata(&out).unwrap().len() > 10_000);
+    keep(&out);
+}

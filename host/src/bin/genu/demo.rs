@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use genu_host::device::demo::{self, DemoInputs, DemoOptions};
+use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
 
 /// The arguments of `genu demo`.
 #[derive(Debug, clap::Args)]
@@ -60,7 +61,16 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let report = demo::run(&inputs, &options, &mut |n| bar.set_position(n))
         .with_context(|| format!("device in the loop on {}", inputs.stream_source))?;
     bar.finish_and_clear();
-    let (csv, png) = demo::write_outputs(&args.out, &inputs, &report)?;
+    let csv = demo::write_csv(&args.out, &inputs, &report)?;
+    let png = args.out.join(demo::PLOT_NAME);
+    let (time_s, [medial, lateral, total]) = demo::forces_bw(&inputs, &report);
+    let series = [
+        Series::new("medial", time_s.clone(), medial, MEDIAL_COLOUR).with_peaks(Peaks::Global),
+        Series::new("lateral", time_s.clone(), lateral, LATERAL_COLOUR).with_peaks(Peaks::Global),
+        Series::new("total", time_s, total, TOTAL_COLOUR).with_peaks(Peaks::Global),
+    ];
+    let title = demo::plot_title(&inputs);
+    plot::force_curves(&series, "time (s)", "contact force (BW)", &title, &png)?;
     let faults = &report.faults;
     if args.json {
         let json = Json {

@@ -338,7 +338,7 @@ fn bad_input_is_a_clear_error() {
 }
 
 #[test]
-fn spp_paths_plot_through_the_shared_frame_contacts() {
+fn spp_poses_give_the_shared_frame_contacts() {
     let t = solved();
     let frames: Vec<_> = t.poses.iter().map(SppPose::frame_contact).collect();
     assert_eq!(
@@ -346,9 +346,4 @@ fn spp_paths_plot_through_the_shared_frame_contacts() {
         t.poses[40].medial.tibia_m.map(f64::to_bits)
     );
     assert!((frames[40].flexion_deg - 40.0).abs() < 1e-12);
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("spp_feikes2003.png");
-    crate::plot::contact_paths(&frames, &[], "SPP (Feikes 2003), 0–100° flexion", &out).unwrap();
-    assert!(std::fs::metadata(&out).unwrap().len() > 10_000);
-    crate::plot::tests::keep(&out);
 }
