@@ -13,9 +13,9 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use genu_core::contact::LCP;
 use genu_host::Side;
-use genu_host::device::reduce::Leg;
 use genu_host::msk::forces::contact::{DYNAMIC_COORDINATES, frame_inputs, multiplier_rows, run};
 use genu_host::msk::forces::{InverseDynamicsOptions, run_trial};
+use genu_host::msk::leg::Leg;
 use genu_host::msk::model::KneeModel;
 use genu_host::msk::static_opt::{StaticOptConfig, StaticOptimisation};
 

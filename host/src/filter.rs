@@ -174,7 +174,7 @@ impl Butterworth2 {
 
     /// One pass in place (transposed direct form II), started from the steady state for a
     /// constant input equal to the first sample (SciPy's `lfilter_zi` scaled by it).
-    fn run(&self, y: &mut [f64]) {
+    pub(crate) fn run(&self, y: &mut [f64]) {
         let ([b0, b1, b2], [_, a1, a2]) = (self.b, self.a);
         let dc = (b0 + b1 + b2) / (1.0 + a1 + a2);
         let x0 = y.first().copied().unwrap_or(0.0);
@@ -543,71 +543,5 @@ mod tests {
             second_derivative(&[1.0, 2.0, 3.0], 10.0),
             Err(FilterError::TooShort { .. })
         ));
-    }
-
-    /// `(lag, rms)`: the shift `k` of `y` against `x` (`y[i + k]` vs `x[i]`, `|k| ≤ 6`) with the
-    /// smallest RMS difference, over the samples where both exist.
-    fn best_lag(x: &[f64], y: &[f64]) -> (i64, f64) {
-        (-6i64..=6)
-            .map(|k| {
-                let pairs: Vec<f64> = (0..x.len() as i64)
-                    .filter_map(|i| {
-                        let j = usize::try_from(i + k).ok()?;
-                        Some(y.get(j)? - x[i as usize])
-                    })
-                    .collect();
-                let rms = (pairs.iter().map(|d| d * d).sum::<f64>() / pairs.len() as f64).sqrt();
-                (k, rms)
-            })
-            .fold(
-                (0, f64::INFINITY),
-                |best, c| if c.1 < best.1 { c } else { best },
-            )
-    }
-
-    #[test]
-    fn real_gait_markers_are_smoothed_without_lag() {
-        let path = crate::data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
-        let trial = crate::io::c3d::read_c3d(&path).unwrap();
-        let rate_hz = trial.rate_hz();
-        for (label, axis) in [
-            ("RShankSuperior", 0),
-            ("RShankSuperior", 2),
-            ("RHeel", 2),
-            ("RToe", 2),
-        ] {
-            let m = trial.markers.index_of(label).unwrap();
-            let x: Vec<f64> = trial
-                .markers
-                .trajectory(m)
-                .iter()
-                .map(|p| p.map_or(f64::NAN, |p| p[axis]))
-                .collect();
-            let y = low_pass(&x, 6.0, rate_hz).unwrap();
-            let (lag, rms_m) = best_lag(&x, &y);
-            // A single causal pass of the same section lags by its group delay, about 4 frames.
-            let mut causal = x.clone();
-            Butterworth2::zero_lag(6.0, rate_hz)
-                .unwrap()
-                .run(&mut causal);
-            let (causal_lag, _) = best_lag(&x, &causal);
-            let acc_raw = second_derivative(&x, rate_hz).unwrap();
-            let acc = second_derivative(&y, rate_hz).unwrap();
-            let rms = |v: &[f64]| (v.iter().map(|a| a * a).sum::<f64>() / v.len() as f64).sqrt();
-            eprintln!(
-                "{label}[{axis}]: residual {:.3} mm at lag {lag}, causal lag {causal_lag}, \
-                 acceleration RMS {:.2} -> {:.2} m/s²",
-                rms_m * 1e3,
-                rms(&acc_raw),
-                rms(&acc)
-            );
-            assert_eq!(lag, 0, "{label}");
-            assert!(causal_lag >= 3, "{label}: causal lag {causal_lag}");
-            // Gait marker content is mostly below 6 Hz: the filter removes noise, sub-mm to a
-            // few mm at heel strike and toe off, never a displacement of the trajectory.
-            assert!(rms_m < 3e-3, "{label}: residual {rms_m} m");
-            // Double differentiation amplifies noise; smoothing must lower the acceleration RMS.
-            assert!(rms(&acc) < rms(&acc_raw), "{label}");
-        }
     }
 }

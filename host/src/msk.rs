@@ -62,6 +62,7 @@ pub mod inertia;
 pub mod interpolation;
 pub mod joint;
 pub mod joint_centre;
+pub mod leg;
 pub mod marker_placement;
 pub mod mko;
 pub mod model;

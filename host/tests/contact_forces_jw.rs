@@ -6,10 +6,10 @@
 
 use genu_core::contact::LCP;
 use genu_host::Side;
-use genu_host::device::reduce::Leg;
 use genu_host::io::implant::{body_weight_n, read_implant_csv};
 use genu_host::msk::forces::contact::{ContactForces, contact_forces};
 use genu_host::msk::forces::{InverseDynamicsOptions, TrialRun, run_trial};
+use genu_host::msk::leg::Leg;
 use genu_host::msk::model::KneeModel;
 use genu_host::msk::static_opt::StaticOptConfig;
 use genu_host::msk::validate::{CompartmentAgreement, compartments, implant_curves};

@@ -68,7 +68,7 @@ fn jw_og3_knee_loads() {
         );
     }
     // The stream is the loads in the estimator's conventions and survives a write/read.
-    let rows = d.stream(false);
+    let rows = genu_host::device::stream::from_inverse_dynamics(d, false);
     assert_eq!(rows.len(), d.frames.len());
     let text = genu_host::device::stream::to_csv(&rows, &["test"]);
     let back = genu_host::device::stream::parse(&text, std::path::Path::new("t.csv")).unwrap();

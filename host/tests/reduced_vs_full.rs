@@ -53,7 +53,7 @@ fn device(run: &TrialRun, reduction: &Reduction, bw_n: f64) -> (Series, Vec<f64>
         .config::<DEFAULT_GROUPS>(&LCP, bw_n as f32)
         .unwrap();
     let mut est = DefaultEstimator::new(&config).unwrap();
-    let stream = run.dynamics.stream(true);
+    let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
     let mut means = vec![0.0; DEFAULT_GROUPS];
     let series = stream
         .iter()
@@ -103,8 +103,7 @@ fn full_objective(run: &TrialRun, reduction: &Reduction, bw_n: f64) -> Series {
     let est = DefaultEstimator::new(&config).unwrap();
     let w = StaticOptConfig::default().weights;
     let n = DEFAULT_GROUPS;
-    run.dynamics
-        .stream(true)
+    genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true)
         .iter()
         .map(|s| {
             let (p, _) = est.problem(&s.sample).unwrap();
@@ -145,7 +144,7 @@ fn full_group_forces(
                 .collect()
         })
         .collect();
-    let stream = run.dynamics.stream(true);
+    let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
     full.solved()
         .map(|(f, sol)| {
             let s = stream
@@ -275,7 +274,7 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     // The device's body weight, as `genu reduce` computes it.
     #[allow(clippy::cast_possible_truncation)]
     let bw_device = (66.7f64 * 9.81) as f32;
-    let stream = run.dynamics.stream(true);
+    let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
     let with_prior = |terms: PriorTerms, fit_on: &dyn Fn(usize) -> bool| {
         let mut r = fit_b.clone();
         let p = r

@@ -2,9 +2,8 @@
 //! muscle model on a subject's segments.
 //!
 //! # Tour
-//! - [`Leg`]: gait2392's units of one leg ([`MuscleSet`]) on the subject's reference pose (for
-//!   JW, path (a) from the markers, [`Leg::from_markers`]), and [`Leg::pose_at`]: the leg with the
-//!   knee at a given flexion.
+//! - The leg ([`Leg`], [`crate::msk::leg`]): gait2392's units on the subject's segments, posed
+//!   at each sampled flexion ([`Leg::pose_at`]).
 //! - [`crossing_line`]: the piece of a unit's path that crosses the knee, in the tibia frame.
 //! - [`reduce`]: the groups ([`DEFAULT_GROUPS`]), pooled strengths and lines of action sampled
 //!   over [`FLEXION_MAX_DEG`] and fitted with cubics; [`Reduction::config`] turns it into the
@@ -16,17 +15,6 @@
 //! knee; the contact trajectory is expressed in the same frame ([`crate::msk::model`]). For a
 //! left leg every z is negated, so the result is in the right-knee convention of
 //! [`genu_core::contact`]. Metres; flexion `θ` in radians, positive in flexion.
-//!
-//! # The knee at flexion θ ([`Leg::pose_at`])
-//! Pelvis and thigh stay as in the reference pose (so the hip flexion of the reference frame is
-//! kept: it sets the pelvis-to-tibia pieces of the biarticular units). The femur frame of the
-//! trajectory is the thigh SCS moved to the knee centre (thigh `r_D`). The tibia is rotated by
-//! `R_femur→tibia = R_z(−θ)` (pure flexion, OpenSim's `knee_angle = −θ`) and translated so that
-//! the femoral contact points of the trajectory at θ land on the tibial ones in the
-//! least-squares sense of the contact-point knee's five rows (medial x, y, z; lateral x, y):
-//! with `o` the femur origin in the tibia frame and `c` the contact points,
-//! `o_x = mean_{m,l}(c_t − R c_f)_x`, `o_y` alike, `o_z = (c_mt − R c_mf)_z`. Abduction and
-//! axial rotation are left at zero. The foot follows the shank rigidly.
 //!
 //! # Lines of action
 //! For each member unit at each sampled θ, the crossing piece is the first piece of the active
@@ -64,21 +52,14 @@ use genu_core::reduced::{
     ACTIVATION_MAX_RANGE, DEFAULT_CONTACT_WEIGHT, MuscleGroup, PRIOR_TERMS, ReducedModel,
     prior_features,
 };
-use nalgebra::{
-    DMatrix, DVector, Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
-};
+use nalgebra::{DMatrix, DVector, Point3, Vector3};
 
 use crate::Side;
-use crate::io::trial::Markers;
 use crate::msk::forces::contact::ContactForces;
-use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
-use crate::msk::joint_centre::{JointCentreError, PelvisMarkers, hip_centre_regression};
+use crate::msk::leg::{Leg, LegError};
 use crate::msk::muscle::angles::JointAngles;
-use crate::msk::muscle::{
-    BodyMaps, MuscleError, MuscleSet, MusculotendonUnit, PelvisAnchor, SEGMENTS, SegmentLengths,
-};
-use crate::msk::reference::ReferencePose;
-use crate::msk::{MskError, Q, SegmentParameters};
+use crate::msk::muscle::{MuscleError, MusculotendonUnit, SEGMENTS};
+use crate::msk::{MskError, Q};
 
 /// Highest sampled flexion (degrees); the lowest is 0.
 pub const FLEXION_MAX_DEG: f64 = 100.0;
@@ -148,23 +129,6 @@ pub const DEFAULT_GROUPS: [GroupSpec; GROUPS] = [
 /// Errors of the reduction. Each names the group or unit concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum ReduceError {
-    /// Path (a) failed on the trial.
-    #[error(transparent)]
-    FromMarkers(#[from] FromMarkersError),
-    /// The other hip centre could not be placed.
-    #[error("hip centre regression: {0}")]
-    Hip(#[from] JointCentreError),
-    /// A marker the pelvis needs is missing in the reference frame.
-    #[error("reference frame {frame}: marker {label} is missing")]
-    MissingMarker {
-        /// The frame (0-based).
-        frame: usize,
-        /// The label.
-        label: String,
-    },
-    /// The reference pose does not have four segments.
-    #[error("reference pose ({0}): expected pelvis, thigh, shank, foot")]
-    Segments(String),
     /// A segment is degenerate.
     #[error(transparent)]
     Msk(#[from] MskError),
@@ -195,9 +159,6 @@ pub enum ReduceError {
     /// A group has no member, or weights that do not sum to a positive number.
     #[error("group {0}: no member with a positive weight")]
     NoWeight(String),
-    /// The trajectory could not be evaluated.
-    #[error("contact trajectory: {0:?}")]
-    Trajectory(genu_core::contact::ContactError),
     /// The line fit is singular or not finite.
     #[error("group {0}: the cubic fit is singular or not finite")]
     Fit(String),
@@ -205,6 +166,9 @@ pub enum ReduceError {
     /// singular or non-finite least-squares problem.
     #[error("group-force prior: {0}")]
     Prior(String),
+    /// The leg could not be built or posed.
+    #[error(transparent)]
+    Leg(#[from] LegError),
     /// The number of groups differs from the configuration's.
     #[error("{found} groups, the device configuration has {expected}")]
     GroupCount {
@@ -213,133 +177,6 @@ pub enum ReduceError {
         /// Groups of the configuration type.
         expected: usize,
     },
-}
-
-/// gait2392's units of one leg on a subject's segments, in its reference pose.
-#[derive(Debug, Clone)]
-pub struct Leg {
-    /// The units.
-    pub muscles: MuscleSet,
-    /// The units that could not be built (left out of `muscles`; [`reduce`] refuses a leg with
-    /// any, the static optimisation goes on without them).
-    pub skipped: Vec<MuscleError>,
-    /// Segment parameters (pelvis, thigh, shank, foot).
-    pub params: [SegmentParameters; SEGMENTS],
-    /// Reference coordinates (pelvis, thigh, shank, foot).
-    pub reference: [Q; SEGMENTS],
-}
-
-/// `Q` of each segment of a reference pose (pelvis, thigh, shank, foot).
-fn reference_q(pose: &ReferencePose) -> Result<[Q; SEGMENTS], ReduceError> {
-    let q: Vec<Q> = pose
-        .segments
-        .iter()
-        .map(|g| Q::new(g.u, g.proximal_m, g.distal_m, g.w))
-        .collect();
-    q.try_into()
-        .map_err(|_| ReduceError::Segments(pose.source.clone()))
-}
-
-impl Leg {
-    /// The units of `model` (gait2392) on `pose`, scaled by [`BodyMaps::gait2392_default`];
-    /// `other_hip_m` is the other leg's hip centre in the pose's frame (it sets the pelvis
-    /// scale).
-    pub fn from_reference(
-        model: &crate::io::osim::Model,
-        pose: &ReferencePose,
-        other_hip_m: &Vector3<f64>,
-    ) -> Result<Self, ReduceError> {
-        let reference = reference_q(pose)?;
-        let mut params = Vec::with_capacity(SEGMENTS);
-        for q in &reference {
-            params.push(SegmentParameters::from_q(q)?);
-        }
-        let params: [SegmentParameters; SEGMENTS] = params
-            .try_into()
-            .map_err(|_| ReduceError::Segments(pose.source.clone()))?;
-        let pelvis = PelvisAnchor::from_pelvis(&reference[0], &reference[1].r_p_m(), other_hip_m)?;
-        let lengths = SegmentLengths::from_params(&params);
-        let maps = BodyMaps::gait2392_default(model, pose.side, &lengths, &pelvis)?;
-        let (muscles, skipped) = MuscleSet::from_osim_skipping(model, pose.side, &maps, &params);
-        Ok(Self {
-            muscles,
-            skipped,
-            params,
-            reference,
-        })
-    }
-
-    /// Path (a) on a trial's markers (the Grand Challenge marker set, as for JW): the reference
-    /// pose of `side` and, for the pelvis scale, the other hip centre by the same Harrington
-    /// et al. 2007 regression in the same frame.
-    pub fn from_markers(
-        model: &crate::io::osim::Model,
-        markers: &Markers,
-        side: Side,
-    ) -> Result<Self, ReduceError> {
-        let labels = MarkerLabels::grand_challenge(side);
-        let (pose, report) = reference_from_markers(markers, &labels, side)?;
-        let frame = report.reference_frame;
-        let at = |label: &String| {
-            markers
-                .index_of(label)
-                .and_then(|i| markers.get(frame, i))
-                .map(|p| Point3::from(Vector3::from(p)))
-                .ok_or_else(|| ReduceError::MissingMarker {
-                    frame,
-                    label: label.clone(),
-                })
-        };
-        let [ra, la, rp, lp] = &labels.pelvis_landmarks;
-        let landmarks = PelvisMarkers {
-            r_asis_m: at(ra)?,
-            l_asis_m: at(la)?,
-            r_psis_m: at(rp)?,
-            l_psis_m: at(lp)?,
-        };
-        let other_hip = hip_centre_regression(&landmarks, side.opposite())?
-            .centre_global_m
-            .coords;
-        Self::from_reference(model, &pose, &other_hip)
-    }
-
-    /// The leg with the knee at `flexion_rad` on `trajectory` (module docs): pelvis and thigh
-    /// as in the reference, shank and foot moved.
-    pub fn pose_at(
-        &self,
-        trajectory: &Trajectory,
-        flexion_rad: f64,
-    ) -> Result<[Q; SEGMENTS], ReduceError> {
-        let trajectory = match self.muscles.side {
-            Side::Right => *trajectory,
-            Side::Left => trajectory.mirrored(),
-        };
-        #[allow(clippy::cast_possible_truncation)] // the device's precision
-        let c = trajectory
-            .evaluate(flexion_rad as f32)
-            .map_err(ReduceError::Trajectory)?;
-        let v = |p: [f32; 3]| Vector3::from(p.map(f64::from));
-        let r_tf = Rotation3::from_axis_angle(&Vector3::z_axis(), flexion_rad);
-        let med = v(c.medial_tibia.position_m) - r_tf * v(c.medial_femur.position_m);
-        let lat = v(c.lateral_tibia.position_m) - r_tf * v(c.lateral_femur.position_m);
-        // Femur origin in the tibia frame, least squares of the five contact rows.
-        let o = Vector3::new(0.5 * (med.x + lat.x), 0.5 * (med.y + lat.y), med.z);
-        let tibia_in_femur = Isometry3::from_parts(
-            Translation3::from(-(r_tf.inverse() * o)),
-            UnitQuaternion::from_rotation_matrix(&r_tf.inverse()),
-        );
-        let thigh = self.reference[1].frame()?;
-        let knee_in_thigh = thigh.inverse_transform_point(&Point3::from(self.reference[1].r_d_m()));
-        let shank = thigh * Translation3::from(knee_in_thigh.coords) * tibia_in_femur;
-        let shank_ref = self.reference[2].frame()?;
-        let foot = shank * (shank_ref.inverse() * self.reference[3].frame()?);
-        Ok([
-            self.reference[0],
-            self.reference[1],
-            Q::from_frame(&shank, &self.params[2]),
-            Q::from_frame(&foot, &self.params[3]),
-        ])
-    }
 }
 
 /// One sample of a line of action: flexion (rad), tibial point (m) and unit direction towards

@@ -17,6 +17,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use genu_core::estimator::Sample;
+use nalgebra::Vector3;
+
+use crate::msk::forces::KneeInverseDynamics;
 
 /// The header, in order.
 pub const COLUMNS: [&str; 8] = [
@@ -195,6 +198,32 @@ pub fn synthetic_gait(n: u32, rate_hz: u32, body_weight_n: f32) -> Vec<StreamSam
                     moment_nm: input.moment_nm,
                 },
             }
+        })
+        .collect()
+}
+
+/// The estimator's input stream of a trial's inverse dynamics: every frame, or the stance
+/// frames only. Each row is the frame's time, its knee flexion and the knee load of the thigh on
+/// the shank in the tibia frame with the moment made internal (`−M_ext`; the conventions of
+/// [`crate::msk::forces::inverse_dynamics`]), in `f32` as the device reads it.
+pub fn from_inverse_dynamics(
+    dynamics: &KneeInverseDynamics,
+    stance_only: bool,
+) -> Vec<StreamSample> {
+    #[allow(clippy::cast_possible_truncation)] // the device's precision
+    let f32s = |v: Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+    dynamics
+        .frames
+        .iter()
+        .filter(|f| !stance_only || f.in_stance)
+        .map(|f| StreamSample {
+            time_s: f.time_s,
+            #[allow(clippy::cast_possible_truncation)]
+            sample: Sample {
+                flexion_rad: f.flexion_rad as f32,
+                force_n: f32s(f.loads.force_tibia_n),
+                moment_nm: f32s(-f.loads.external_moment_tibia_nm),
+            },
         })
         .collect()
 }

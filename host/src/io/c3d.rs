@@ -822,6 +822,38 @@ mod tests {
     }
 
     #[test]
+    fn jw_plate_2_filtered_reaction() {
+        let c3d = data_or_skip!("gc4-jw/jw_ngait_og3.c3d");
+        let trial = read_c3d(&c3d).unwrap();
+        let plate = &trial.plates[1];
+        let samples = plate.frames(&trial.analog, 20.0);
+        let w = crate::io::trial::filtered_ground_reaction(
+            &samples,
+            plate.up().unwrap(),
+            plate.centre_m(),
+            trial.rate_hz(),
+            Some(6.0),
+            20.0,
+        )
+        .unwrap();
+        let loaded: Vec<&crate::io::trial::Wrench> = w.iter().flatten().collect();
+        let peak = loaded.iter().map(|x| x.force_n.z).fold(0.0, f64::max);
+        let raw_peak = samples.iter().map(|s| s.normal_force_n).fold(0.0, f64::max);
+        eprintln!(
+            "JW plate 2: {} loaded frames, vertical peak {peak:.1} N filtered at 6 Hz ({raw_peak:.1} N raw)",
+            loaded.len()
+        );
+        // Plate 2 spans x 0–0.6 m, y 0–0.4 m: every CoP is on it.
+        assert!(
+            loaded
+                .iter()
+                .all(|x| (-0.01..0.61).contains(&x.point_m.x)
+                    && (-0.01..0.41).contains(&x.point_m.y))
+        );
+        assert!(peak > 0.9 * raw_peak && peak <= raw_peak * 1.01);
+    }
+
+    #[test]
     fn jw_markers_are_in_metres_and_missing_samples_are_nan() {
         let path = data_or_skip!(JW);
         let t = read_c3d(&path).unwrap();

@@ -8,6 +8,8 @@
 //!   already applied, in the units the file states.
 //! - [`ForcePlate`] and [`PlateSample`] (in `plate`): plate geometry, and the ground reaction
 //!   (force, moment, centre of pressure, free moment) computed from the analog channels.
+//! - [`Wrench`] and [`filtered_ground_reaction`] (in `ground_reaction`): the reaction as a force
+//!   at the centre of pressure plus the free moment, low-passed like the markers.
 //! - [`Event`]: labelled instants (foot strike, …) if the file has any.
 //!
 //! # Conventions
@@ -18,8 +20,10 @@
 //!   Grand Challenge load files and of OpenSim exports).
 //! - Missing samples are `NaN` (never zeros), and accessors return `None` for them.
 
+mod ground_reaction;
 mod plate;
 
+pub use ground_reaction::{GroundReactionError, Wrench, filtered_ground_reaction};
 pub use plate::{DEFAULT_COP_THRESHOLD_N, ForcePlate, PlateSample};
 
 use std::path::PathBuf;

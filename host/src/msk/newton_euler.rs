@@ -41,11 +41,12 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::MskError;
-use super::external::{Wrench, angular_velocity};
+use super::external::angular_velocity;
 use super::inertia::InertialParameters;
 use super::interpolation::point_matrix;
 use super::segment::{Q, SegmentParameters};
 use crate::Side;
+use crate::io::trial::Wrench;
 
 /// A segment's motion at one instant and its inertial parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -191,6 +192,7 @@ mod tests {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
     use super::*;
+    use crate::msk::external::generalised_force;
     use crate::msk::test_support::Rng;
 
     #[test]
@@ -488,8 +490,8 @@ mod tests {
             let prox = proximal_wrench(&motion, &[distal], &g).unwrap();
             let r = inertia.mass_matrix(&params) * q_ddot.0
                 - inertia.weight_vector(&params, &g)
-                - distal.generalised_force(&q).unwrap()
-                - prox.generalised_force(&q).unwrap();
+                - generalised_force(&distal, &q).unwrap()
+                - generalised_force(&prox, &q).unwrap();
             let k = q.k_r();
             let mu = (k * k.transpose()).try_inverse().unwrap() * (k * r);
             let off = r - k.transpose() * mu;

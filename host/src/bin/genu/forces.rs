@@ -374,7 +374,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
     write_sto(&sto_path, &table).with_context(|| format!("cannot write {}", sto_path.display()))?;
 
     if let Some(stream_path) = &args.stream {
-        let rows = d.stream(args.stream_stance_only);
+        let rows = genu_host::device::stream::from_inverse_dynamics(d, args.stream_stance_only);
         let window = if args.stream_stance_only {
             "stance frames only"
         } else {

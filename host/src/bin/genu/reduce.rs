@@ -18,10 +18,11 @@ use genu_core::contact::{LCP, Trajectory};
 use genu_core::estimator::DEFAULT_GROUPS;
 use genu_host::Side;
 use genu_host::device::reduce::{
-    self, DEFAULT_GROUPS as GROUP_SPECS, Leg, PriorTerms, Reduction, Weighting,
+    self, DEFAULT_GROUPS as GROUP_SPECS, PriorTerms, Reduction, Weighting,
 };
 use genu_host::msk::forces::InverseDynamicsOptions;
 use genu_host::msk::forces::contact::{self, ForcesRun};
+use genu_host::msk::leg::Leg;
 use genu_host::msk::model::KneeModel;
 use genu_host::msk::static_opt::StaticOptConfig;
 
@@ -154,7 +155,7 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
                 })?
             }
         };
-        let stream = run.dynamics.stream(true);
+        let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
         (leg, weighting, Some((full, stream)))
     } else {
         let trial = genu_host::io::c3d::read_c3d(&trial_path)?;

@@ -24,7 +24,7 @@
 //! # Filtering like the markers ([`filtered_wrenches`])
 //! The centre of pressure jumps at heel strike and toe off, the force and its moment about a
 //! fixed point do not: those are low-passed (the same zero-lag Butterworth as the coordinates,
-//! [`crate::msk::external::filtered_ground_reaction`]), and the centre of pressure and free
+//! [`crate::io::trial::filtered_ground_reaction`]), and the centre of pressure and free
 //! moment are recomputed from them in the plate surface, the plane through the mean loaded
 //! point perpendicular to `up` (force-plate points lie in it: `ground_force_py = −0.0075 m`
 //! throughout `subject01_walk1_grf.mot`).
@@ -38,7 +38,7 @@ use super::fields::Ctx;
 use super::xml::Element;
 use crate::io::sto::Table;
 use crate::io::trial::PlateSample;
-use crate::msk::external::{GroundReactionError, Wrench, filtered_ground_reaction};
+use crate::io::trial::{GroundReactionError, Wrench, filtered_ground_reaction};
 
 /// One `<ExternalForce>`.
 #[derive(Debug, Clone, PartialEq)]

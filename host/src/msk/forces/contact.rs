@@ -51,9 +51,10 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::inverse_dynamics::{
     ForcesError, GRAVITY_LAB_M_S2, InverseDynamicsOptions, TrialRun, run_trial,
 };
-use crate::device::reduce::Leg;
+use crate::msk::external::generalised_force;
 use crate::msk::gait::{GaitError, StanceCurve};
 use crate::msk::joint::Constraint;
+use crate::msk::leg::Leg;
 use crate::msk::model::KneeModel;
 use crate::msk::model::{ANKLE_ROWS, CONSTRAINT_ROWS, HIP_ROWS, KNEE_ROWS, Model};
 use crate::msk::muscle::{MuscleSet, SEGMENTS};
@@ -284,7 +285,7 @@ pub fn frame_inputs(
         let mut external = DVector::zeros(DYNAMIC_COORDINATES);
         if let Some(w) = &f.ground {
             let foot = SEGMENTS - 1;
-            let r = w.generalised_force(&segments[foot]).map_err(at(f.frame))?;
+            let r = generalised_force(w, &segments[foot]).map_err(at(f.frame))?;
             external
                 .rows_mut(12 * (foot - DYNAMIC_SEGMENTS.start), 12)
                 .copy_from(&r);

@@ -11,7 +11,7 @@
 //!    model's constraint Jacobian `K(Q)` (evaluated with the knee points at each `Q`'s flexion).
 //! 3. **Ground reaction**: the plate the leg stands on ([`crate::msk::stance::detect_stance`], 20 N)
 //!    low-passed with the **same** cutoff as the coordinates, CoP and free moment recomputed
-//!    ([`crate::msk::external::filtered_ground_reaction`]). It is applied to the foot at the
+//!    ([`crate::io::trial::filtered_ground_reaction`]). It is applied to the foot at the
 //!    stance frames only (the filter spreads the heel-strike step a few frames outside stance,
 //!    where the foot is in the air); the other plates are not the leg's.
 //! 4. **Segment inertia**: Dumas, Chèze & Verriest 2007 (J Biomech 40:543) for the shank and
@@ -26,27 +26,25 @@
 //! inertial load. It is well defined, so every frame of the trial is computed; the frames carry
 //! [`KneeFrame::in_stance`].
 //!
-//! # The estimator's input stream
-//! [`KneeInverseDynamics::stream`] gives the rows of [`crate::device::stream`] in the conventions of
-//! [`genu_core::reduced`]: the force **of the thigh on the shank** at the knee centre (shank
-//! SCS origin) and its moment about that point, on the tibia SCS axes (X anterior, Y proximal,
-//! Z to the subject's right, lateral for a right knee). That moment is the internal one,
-//! `M = −M_ext` of [`KneeLoads`], so `M_z = KFM` (extending) and, on the right leg,
-//! `M_x = −KAM`.
+//! # The knee load, as the device sees it
+//! [`KneeLoads`] gives the force **of the thigh on the shank** at the knee centre (shank SCS
+//! origin) and the external moment about that point, on the tibia SCS axes (X anterior,
+//! Y proximal, Z to the subject's right, lateral for a right knee): the device estimator's input
+//! (the conventions of [`genu_core::reduced`]) once the moment is made internal,
+//! `M = −M_ext`, so that `M_z = KFM` (extending) and, on the right leg, `M_x = −KAM`.
 
 use std::path::PathBuf;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::Side;
-use crate::device::stream::StreamSample;
 use crate::io::c3d::{C3dError, read_c3d};
 use crate::io::trial::{DEFAULT_COP_THRESHOLD_N, Trial};
+use crate::io::trial::{GroundReactionError, Wrench, filtered_ground_reaction};
 use crate::msk::MskError;
 use crate::msk::derivatives::{
     DEFAULT_CUTOFF_HZ, DerivativeConfig, DerivativeError, Derivatives, consistent_derivatives,
 };
-use crate::msk::external::{GroundReactionError, Wrench, filtered_ground_reaction};
 use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
 use crate::msk::inertia::InertialParameters;
 use crate::msk::mko::{FrameStatus, Kinematics, MkoError, MkoOptions, solve_trial};
@@ -189,7 +187,7 @@ pub enum ForcesError {
         /// The trial.
         path: PathBuf,
         /// Why.
-        source: Box<crate::device::reduce::ReduceError>,
+        source: Box<crate::msk::leg::LegError>,
     },
     /// The static optimisation cannot be set up (configuration, strengths).
     #[error("{}: static optimisation: {source}", path.display())]
@@ -245,25 +243,6 @@ impl KneeInverseDynamics {
     /// The stance frames, in order.
     pub fn stance_frames(&self) -> impl Iterator<Item = &KneeFrame> {
         self.frames.iter().filter(|f| f.in_stance)
-    }
-
-    /// The estimator's input stream (module docs): every frame, or the stance frames only.
-    pub fn stream(&self, stance_only: bool) -> Vec<StreamSample> {
-        #[allow(clippy::cast_possible_truncation)] // the device's precision
-        let f32s = |v: Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
-        self.frames
-            .iter()
-            .filter(|f| !stance_only || f.in_stance)
-            .map(|f| StreamSample {
-                time_s: f.time_s,
-                #[allow(clippy::cast_possible_truncation)]
-                sample: genu_core::estimator::Sample {
-                    flexion_rad: f.flexion_rad as f32,
-                    force_n: f32s(f.loads.force_tibia_n),
-                    moment_nm: f32s(-f.loads.external_moment_tibia_nm),
-                },
-            })
-            .collect()
     }
 }
 
