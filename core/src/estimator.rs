@@ -43,7 +43,7 @@ use crate::config::{ConfigError, DeviceConfig, Limits};
 use crate::contact::{ContactError, Trajectory};
 use crate::qp::{ActiveSet, Problem, Solver, Start, Status};
 use crate::reduced::{ROWS, ReducedModel};
-use crate::wire::{estimate_flags, estimate_status};
+use crate::wire::{EstimateReport, estimate_flags, estimate_status};
 
 pub use crate::reduced::Sample;
 
@@ -133,6 +133,21 @@ impl<const K: usize> Estimate<K> {
         match self.status {
             EstimateStatus::Qp(s) => estimate_status::from_qp(s),
             EstimateStatus::Rejected(_) => estimate_status::SAMPLE_REJECTED,
+        }
+    }
+
+    /// This estimate as the device reports it: forces, status code, iterations and flags.
+    /// `seq` and `solve_cycles` are 0, for the firmware loop to fill in.
+    pub fn report(&self) -> EstimateReport {
+        EstimateReport {
+            seq: 0,
+            medial_n: self.medial_n,
+            lateral_n: self.lateral_n,
+            total_n: self.total_n,
+            status: self.status_code(),
+            iterations: self.iterations,
+            solve_cycles: 0,
+            flags: self.flags(),
         }
     }
 

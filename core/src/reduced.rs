@@ -92,6 +92,9 @@ pub mod stand_in;
 
 use core::fmt;
 
+use postcard::experimental::max_size::MaxSize;
+use serde::{Deserialize, Serialize};
+
 use crate::contact::{ContactPoints, PointPath, Trajectory};
 use crate::qp::{Problem, Real};
 
@@ -130,8 +133,10 @@ pub const ACTIVATION_MAX_RANGE: (f32, f32) = (1.0, 100.0);
 /// the contact spacing are checked.
 const CHECK_POINTS: usize = 33;
 
-/// One input sample of the reduced model (conventions in the [module docs](self)).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// One input sample of the reduced model (conventions in the [module docs](self)): what the
+/// host's stream files hold, what `Message::Sample` carries ([`crate::wire`]) and what the
+/// estimator steps on.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
 pub struct Sample {
     /// Knee flexion (rad, positive in flexion).
     pub flexion_rad: f32,

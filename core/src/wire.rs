@@ -2,8 +2,10 @@
 //! controller, and how they are framed on a byte stream (UART, USB CDC, a pty in tests).
 //!
 //! # Tour
-//! - [`Message`]: every message, one enum; [`FaultCode`], [`estimate_status`] and
-//!   [`estimate_flags`] give meaning to its small integer fields.
+//! - [`Message`]: every message, one enum. `Sample` carries [`crate::reduced::Sample`] and
+//!   `Estimate` an [`EstimateReport`], the types the estimator and the firmware loop use;
+//!   [`FaultCode`], [`estimate_status`] and [`estimate_flags`] give meaning to its small integer
+//!   fields.
 //! - [`encode`] / [`decode`]: one message ⇄ one frame, into and out of caller buffers (COBS in
 //!   the private `stuffing` module, checked against the `cobs` crate in the tests).
 //! - [`FrameAccumulator`]: splits an arbitrary chunked byte stream into frames and decodes them,
@@ -64,7 +66,9 @@ mod stuffing;
 pub use accumulator::{Feed, FrameAccumulator};
 pub use config::ConfigAssembler;
 pub use frame::{CRC, WireError, decode, encode};
-pub use message::{FaultCode, Message, UnknownFaultCode, estimate_flags, estimate_status};
+pub use message::{
+    EstimateReport, FaultCode, Message, UnknownFaultCode, estimate_flags, estimate_status,
+};
 
 use postcard::experimental::max_size::MaxSize;
 

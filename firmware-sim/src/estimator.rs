@@ -2,8 +2,9 @@
 
 use genu_core::config::{ConfigError, DeviceConfig};
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator, Estimator, Sample};
+use genu_core::wire::EstimateReport;
 
-use crate::{CONFIG_CAPACITY, Input, Model, Output};
+use crate::{CONFIG_CAPACITY, Model};
 
 /// The `detail` of `Fault { ConfigInvalid }` for each [`ConfigError`]: 1 wrong length, 2 bad
 /// magic, 3 unsupported format version, 4 group count, 5 record CRC, 6 trajectory record,
@@ -50,20 +51,8 @@ impl Model for DefaultEstimator {
             .map_err(|e| config_error_detail(&e))
     }
 
-    fn step(&mut self, input: &Input) -> Output {
-        let estimate = self.step_default(&Sample {
-            flexion_rad: input.flexion_rad,
-            force_n: input.force_n,
-            moment_nm: input.moment_nm,
-        });
-        Output {
-            medial_n: estimate.medial_n,
-            lateral_n: estimate.lateral_n,
-            total_n: estimate.total_n,
-            status: estimate.status_code(),
-            iterations: estimate.iterations,
-            flags: estimate.flags(),
-        }
+    fn step(&mut self, sample: &Sample) -> EstimateReport {
+        self.step_default(sample).report()
     }
 
     fn staleness_us(&self) -> Option<u64> {

@@ -5,12 +5,13 @@ use core::fmt;
 use embedded_io::{Read, ReadReady, Write};
 use heapless::Deque;
 
+use genu_core::reduced::Sample;
 use genu_core::wire::{
-    self, ConfigAssembler, FaultCode, MAX_FRAME_LEN, Message, MessageAccumulator, PROTOCOL_VERSION,
-    WireError, estimate_flags, estimate_status,
+    self, ConfigAssembler, EstimateReport, FaultCode, MAX_FRAME_LEN, Message, MessageAccumulator,
+    PROTOCOL_VERSION, WireError, estimate_flags, estimate_status,
 };
 
-use crate::{Clock, FIRMWARE_VERSION, Input, Model, Output};
+use crate::{Clock, FIRMWARE_VERSION, Model};
 
 /// Samples the input queue holds. At 1 kHz that is 8 ms of slack for a bursty link.
 pub const QUEUE_LEN: usize = 8;
@@ -141,7 +142,7 @@ impl Counters {
 #[derive(Debug, Clone, Copy)]
 struct Queued {
     seq: u32,
-    input: Input,
+    sample: Sample,
     /// Device time at which the stream's schedule says it was due.
     due_us: u64,
 }
@@ -168,7 +169,7 @@ pub struct Firmware<L, C, M> {
     queue: Deque<Queued, QUEUE_LEN>,
     upload: ConfigAssembler<CONFIG_CAPACITY>,
     model: Option<M>,
-    held: Option<Output>,
+    held: Option<EstimateReport>,
     last_seq: Option<u32>,
     anchor: Option<Anchor>,
     counters: Counters,
@@ -329,12 +330,10 @@ where
             Message::Sample {
                 seq,
                 time_us,
-                flexion_rad,
-                force_n,
-                moment_nm,
-            } => self.enqueue(seq, time_us, flexion_rad, force_n, moment_nm),
+                sample,
+            } => self.enqueue(seq, time_us, sample),
             Message::Version { .. }
-            | Message::Estimate { .. }
+            | Message::Estimate(_)
             | Message::Stats { .. }
             | Message::Fault { .. } => {
                 self.counters.decode_errors = self.counters.decode_errors.wrapping_add(1);
@@ -376,14 +375,7 @@ where
         }
     }
 
-    fn enqueue(
-        &mut self,
-        seq: u32,
-        time_us: u64,
-        flexion_rad: f32,
-        force_n: [f32; 3],
-        moment_nm: [f32; 3],
-    ) {
+    fn enqueue(&mut self, seq: u32, time_us: u64, sample: Sample) {
         let now = self.clock.now_us();
         self.counters.samples_received = self.counters.samples_received.wrapping_add(1);
         let period = self.config.period_us();
@@ -399,11 +391,7 @@ where
         }
         let queued = Queued {
             seq,
-            input: Input {
-                flexion_rad,
-                force_n,
-                moment_nm,
-            },
+            sample,
             due_us,
         };
         if self.queue.push_back(queued).is_err() {
@@ -414,19 +402,11 @@ where
     fn process(&mut self, queued: Queued) {
         let now = self.clock.now_us();
         let Some(model) = self.model.as_mut() else {
-            let estimate = estimate_message(
-                queued.seq,
-                &Output {
-                    medial_n: 0.0,
-                    lateral_n: 0.0,
-                    total_n: 0.0,
-                    status: estimate_status::NOT_CONFIGURED,
-                    iterations: 0,
-                    flags: 0,
-                },
-                0,
-            );
-            self.send_estimate(&estimate);
+            self.send_estimate(EstimateReport {
+                seq: queued.seq,
+                status: estimate_status::NOT_CONFIGURED,
+                ..EstimateReport::default()
+            });
             return;
         };
         let staleness_us = model.staleness_us().unwrap_or_else(|| {
@@ -437,7 +417,7 @@ where
         let fresh = advances && age_us <= staleness_us;
         let (output, cycles) = if fresh {
             let start = self.clock.cycles();
-            let mut output = model.step(&queued.input);
+            let mut output = model.step(&queued.sample);
             let cycles = self.clock.cycles().wrapping_sub(start);
             self.counters.samples_solved = self.counters.samples_solved.wrapping_add(1);
             if cycles > self.config.deadline_cycles {
@@ -450,25 +430,24 @@ where
         } else {
             self.counters.stale_samples = self.counters.stale_samples.wrapping_add(1);
             // Hold the last estimate; with none yet, an all-zero one that says so.
-            let mut output = self.held.unwrap_or(Output {
-                medial_n: 0.0,
-                lateral_n: 0.0,
-                total_n: 0.0,
+            let mut output = self.held.unwrap_or(EstimateReport {
                 status: estimate_status::SAMPLE_REJECTED,
-                iterations: 0,
-                flags: 0,
+                ..EstimateReport::default()
             });
             output.flags =
                 (output.flags & !estimate_flags::DEADLINE_MISSED) | estimate_flags::STALE;
             output.iterations = 0;
             (output, 0)
         };
-        let estimate = estimate_message(queued.seq, &output, cycles);
-        self.send_estimate(&estimate);
+        self.send_estimate(EstimateReport {
+            seq: queued.seq,
+            solve_cycles: cycles,
+            ..output
+        });
     }
 
-    fn send_estimate(&mut self, estimate: &Message) {
-        if self.send(estimate) {
+    fn send_estimate(&mut self, estimate: EstimateReport) {
+        if self.send(&Message::Estimate(estimate)) {
             self.counters.estimates_sent = self.counters.estimates_sent.wrapping_add(1);
         }
     }
@@ -515,19 +494,6 @@ fn write_frame<W: Write>(link: &mut W, mut frame: &[u8]) -> bool {
 fn seq_after(seq: u32, last: u32) -> bool {
     let d = seq.wrapping_sub(last);
     d != 0 && d < (1 << 31)
-}
-
-fn estimate_message(seq: u32, output: &Output, solve_cycles: u32) -> Message {
-    Message::Estimate {
-        seq,
-        medial_n: output.medial_n,
-        lateral_n: output.lateral_n,
-        total_n: output.total_n,
-        status: output.status,
-        iterations: output.iterations,
-        solve_cycles,
-        flags: output.flags,
-    }
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@
 //! Everything goes through `libm`, so the host and the Cortex-M4F compute bit-identical
 //! samples from the index alone.
 
-use crate::Input;
+use genu_core::reduced::Sample;
 
 /// Stride period in seconds.
 pub const STRIDE_S: f32 = 1.1;
@@ -27,7 +27,7 @@ fn bump(s: f32, centre: f32, width: f32) -> f32 {
 }
 
 /// Sample `index` of the stream at `rate_hz`, for a body weight of `body_weight_n`.
-pub fn sample(index: u32, rate_hz: f32, body_weight_n: f32) -> Input {
+pub fn sample(index: u32, rate_hz: f32, body_weight_n: f32) -> Sample {
     let t = index as f32 / rate_hz;
     let phase = libm::fmodf(t, STRIDE_S) / STRIDE_S;
     let tau = core::f32::consts::TAU;
@@ -40,7 +40,7 @@ pub fn sample(index: u32, rate_hz: f32, body_weight_n: f32) -> Input {
         let flexion = 0.10 + 0.95 * libm::sinf(core::f32::consts::PI * w);
         (flexion, -0.05 * body_weight_n, w)
     };
-    Input {
+    Sample {
         flexion_rad,
         force_n: [
             0.05 * force_y_n * libm::cosf(tau * s),

@@ -15,7 +15,8 @@
 //!   [`Firmware::tick`] runs once per fixed period and turns one queued sample into one
 //!   `Estimate`. Counters ([`Counters`]) go out as `Stats`.
 //! - [`Model`]: what the loop runs on each sample, built from the uploaded configuration bytes
-//!   ([`Input`] → [`Output`]). `genu_core::estimator::Estimator` implements it (configuration
+//!   (`genu_core::reduced::Sample` → `genu_core::wire::EstimateReport`, the types
+//!   `Message::Sample` and `Message::Estimate` carry). `genu_core::estimator::Estimator` implements it (configuration
 //!   = a `genu_core::config::DeviceConfig` record, refused with [`config_error_detail`]);
 //!   the loop's own tests use a small exact model.
 //! - [`MemLink`]: a fixed-capacity in-memory duplex link.
@@ -54,7 +55,7 @@ pub use clock::{Clock, SimClock};
 pub use estimator::config_error_detail;
 pub use firmware::{CONFIG_CAPACITY, Counters, Firmware, LoopConfig, LoopConfigError, QUEUE_LEN};
 pub use link::{MemLink, MemLinkError};
-pub use model::{Input, Model, Output};
+pub use model::Model;
 
 /// This firmware's version, `[major, minor, patch]`, sent in `Version`.
 pub const FIRMWARE_VERSION: [u8; 3] = [0, 1, 0];

@@ -6,8 +6,8 @@ use genu_core::config::{CONFIG_FORMAT_VERSION, DeviceConfig};
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator, Sample};
 use genu_core::reduced::stand_in;
 use genu_core::wire::{
-    self, CONFIG_CHUNK_LEN, CRC, FaultCode, MAX_FRAME_LEN, Message, MessageAccumulator,
-    estimate_flags, estimate_status,
+    self, CONFIG_CHUNK_LEN, CRC, EstimateReport, FaultCode, MAX_FRAME_LEN, Message,
+    MessageAccumulator, estimate_flags, estimate_status,
 };
 use genu_firmware_sim::{Firmware, LoopConfig, MemLink, Model, SimClock, gait};
 
@@ -73,22 +73,22 @@ fn upload(fw: &mut Rig, bytes: &[u8], crc32: u32, config_version: u16) -> Vec<Me
     received(fw)
 }
 
-fn stream_one(fw: &mut Rig, seq: u32, input: &genu_firmware_sim::Input) -> Message {
+fn stream_one(fw: &mut Rig, seq: u32, input: &Sample) -> EstimateReport {
     send(
         fw,
         &Message::Sample {
             seq,
             time_us: u64::from(seq) * 1000,
-            flexion_rad: input.flexion_rad,
-            force_n: input.force_n,
-            moment_nm: input.moment_nm,
+            sample: *input,
         },
     );
     fw.tick();
     fw.clock_mut().advance_us(1000);
-    let mut answers = received(fw);
-    assert_eq!(answers.len(), 1, "{answers:?}");
-    answers.remove(0)
+    let answers = received(fw);
+    let [Message::Estimate(estimate)] = answers.as_slice() else {
+        panic!("one estimate expected, got {answers:?}");
+    };
+    *estimate
 }
 
 fn configured() -> Rig {
@@ -113,12 +113,8 @@ fn the_loop_gives_the_estimators_own_estimates_bit_for_bit() {
     let mut solved = 0;
     for seq in 0..n {
         let input = gait::sample(seq, RATE_HZ, BODY_WEIGHT_N);
-        let e = direct.step(&Sample {
-            flexion_rad: input.flexion_rad,
-            force_n: input.force_n,
-            moment_nm: input.moment_nm,
-        });
-        let Message::Estimate {
+        let e = direct.step(&input);
+        let EstimateReport {
             seq: s,
             medial_n,
             lateral_n,
@@ -127,10 +123,7 @@ fn the_loop_gives_the_estimators_own_estimates_bit_for_bit() {
             iterations,
             flags,
             ..
-        } = stream_one(&mut fw, seq, &input)
-        else {
-            panic!("not an estimate");
-        };
+        } = stream_one(&mut fw, seq, &input);
         assert_eq!(s, seq);
         assert_eq!(
             (medial_n.to_bits(), lateral_n.to_bits(), total_n.to_bits()),
@@ -209,12 +202,9 @@ fn refused_configurations_leave_the_old_one_active() {
     let input = gait::sample(0, RATE_HZ, BODY_WEIGHT_N);
     let mut direct = DefaultEstimator::new(&good).unwrap();
     let e = <DefaultEstimator as Model>::step(&mut direct, &input);
-    let Message::Estimate {
+    let EstimateReport {
         medial_n, status, ..
-    } = stream_one(&mut fw, 0, &input)
-    else {
-        panic!()
-    };
+    } = stream_one(&mut fw, 0, &input);
     assert_eq!(
         (medial_n.to_bits(), status),
         (e.medial_n.to_bits(), estimate_status::SOLVED)
@@ -225,9 +215,7 @@ fn refused_configurations_leave_the_old_one_active() {
 fn non_finite_sensor_values_give_a_flagged_estimate_and_the_stream_goes_on() {
     let mut fw = configured();
     let good = gait::sample(0, RATE_HZ, BODY_WEIGHT_N);
-    let Message::Estimate { medial_n: m0, .. } = stream_one(&mut fw, 0, &good) else {
-        panic!()
-    };
+    let EstimateReport { medial_n: m0, .. } = stream_one(&mut fw, 0, &good);
     for (k, bad_value) in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY]
         .into_iter()
         .enumerate()
@@ -235,22 +223,17 @@ fn non_finite_sensor_values_give_a_flagged_estimate_and_the_stream_goes_on() {
         let mut bad = good;
         bad.force_n[1] = bad_value;
         let seq = 1 + k as u32;
-        let Message::Estimate {
+        let EstimateReport {
             status,
             medial_n,
             flags,
             ..
-        } = stream_one(&mut fw, seq, &bad)
-        else {
-            panic!()
-        };
+        } = stream_one(&mut fw, seq, &bad);
         assert_eq!(status, estimate_status::SAMPLE_REJECTED, "{bad_value}");
         // The estimator holds its last good forces.
         assert_eq!(medial_n.to_bits(), m0.to_bits());
         assert_eq!(flags & estimate_flags::STALE, 0);
     }
-    let Message::Estimate { status, .. } = stream_one(&mut fw, 4, &good) else {
-        panic!()
-    };
+    let EstimateReport { status, .. } = stream_one(&mut fw, 4, &good);
     assert_eq!(status, estimate_status::SOLVED);
 }

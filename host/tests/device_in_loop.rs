@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 use genu_core::config::DeviceConfig;
-use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator, Sample};
+use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
 use genu_core::reduced::stand_in;
 use genu_core::wire::{Message, estimate_flags};
 use genu_firmware_sim::gait;
@@ -23,7 +23,7 @@ fn stream(n: u32) -> Vec<TimedSample> {
     (0..n)
         .map(|i| TimedSample {
             time_us: u64::from(i) * 1_000_000 / u64::from(RATE_HZ),
-            input: gait::sample(i, RATE_HZ as f32, BODY_WEIGHT_N),
+            sample: gait::sample(i, RATE_HZ as f32, BODY_WEIGHT_N),
         })
         .collect()
 }
@@ -119,12 +119,7 @@ fn one_percent_corruption_every_sample_answered_or_lost_and_estimates_bit_identi
                 continue;
             }
             fresh += 1;
-            let input = &samples[seq].input;
-            let e = direct.step(&Sample {
-                flexion_rad: input.flexion_rad,
-                force_n: input.force_n,
-                moment_nm: input.moment_nm,
-            });
+            let e = direct.step(&samples[seq].sample);
             assert_eq!(
                 bits,
                 (

@@ -134,9 +134,7 @@ fn soak() -> (u32, u32) {
             &Message::Sample {
                 seq,
                 time_us: u64::from(seq) * period_us,
-                flexion_rad: input.flexion_rad,
-                force_n: input.force_n,
-                moment_nm: input.moment_nm,
+                sample: input,
             },
         );
         fw.tick();
@@ -145,12 +143,12 @@ fn soak() -> (u32, u32) {
         for message in out.drain(..) {
             match message {
                 // Each sample is answered in the tick it arrived in.
-                Message::Estimate {
+                Message::Estimate(wire::EstimateReport {
                     seq: s,
                     status,
                     solve_cycles,
                     ..
-                } => {
+                }) => {
                     assert_eq!(s, seq);
                     estimates += 1;
                     solved_ok += u64::from(status == wire::estimate_status::SOLVED);

@@ -11,6 +11,7 @@ use postcard::experimental::max_size::MaxSize;
 use serde::{Deserialize, Serialize};
 
 use super::CONFIG_CHUNK_LEN;
+use crate::reduced::Sample;
 
 /// One message of the protocol. The variant order is the wire tag: append, never reorder.
 ///
@@ -56,32 +57,11 @@ pub enum Message {
         seq: u32,
         /// Acquisition time in microseconds on the sender's clock.
         time_us: u64,
-        /// Knee flexion (positive flexion, [`crate::contact`] conventions).
-        flexion_rad: f32,
-        /// Force on the shank at the knee, exerted by the thigh side, in the tibia frame.
-        force_n: [f32; 3],
-        /// Moment on the shank about the tibia-frame origin, in the tibia frame.
-        moment_nm: [f32; 3],
+        /// Flexion, force and moment: on the wire, the seven `f32` in field order.
+        sample: Sample,
     },
     /// The device's estimate for the sample with the same `seq`.
-    Estimate {
-        /// `seq` of the sample this estimate was computed from.
-        seq: u32,
-        /// Medial tibiofemoral contact force (compressive positive).
-        medial_n: f32,
-        /// Lateral tibiofemoral contact force (compressive positive).
-        lateral_n: f32,
-        /// Total tibiofemoral contact force, `medial_n + lateral_n`.
-        total_n: f32,
-        /// Outcome, one of [`estimate_status`]; the forces are meaningful only for `SOLVED`.
-        status: u8,
-        /// Solver iterations (working-set changes) spent.
-        iterations: u16,
-        /// Cycles the solve took on the device's cycle counter.
-        solve_cycles: u32,
-        /// Bit set of [`estimate_flags`].
-        flags: u8,
-    },
+    Estimate(EstimateReport),
     /// Health counters since boot (each wraps at `u32::MAX`).
     Stats {
         /// Frames rejected by their CRC ([`WireError::Crc`](super::WireError::Crc)).
@@ -104,6 +84,29 @@ pub enum Message {
         /// Context that depends on `code` (see [`FaultCode`]); 0 when none.
         detail: u32,
     },
+}
+
+/// One sample's estimate as the device reports it ([`Message::Estimate`]): what the estimator
+/// fills (`genu_core::estimator::Estimate::report`) and the firmware loop completes (`seq`,
+/// `solve_cycles`, its own flags), what the host receives and writes.
+#[derive(Serialize, Deserialize, MaxSize, Debug, Clone, Copy, PartialEq, Default)]
+pub struct EstimateReport {
+    /// `seq` of the sample this estimate was computed from.
+    pub seq: u32,
+    /// Medial tibiofemoral contact force (compressive positive).
+    pub medial_n: f32,
+    /// Lateral tibiofemoral contact force (compressive positive).
+    pub lateral_n: f32,
+    /// Total tibiofemoral contact force, `medial_n + lateral_n`.
+    pub total_n: f32,
+    /// Outcome, one of [`estimate_status`]; the forces are meaningful only for `SOLVED`.
+    pub status: u8,
+    /// Solver iterations (working-set changes) spent.
+    pub iterations: u16,
+    /// Cycles the solve took on the device's cycle counter.
+    pub solve_cycles: u32,
+    /// Bit set of [`estimate_flags`].
+    pub flags: u8,
 }
 
 /// Why the device rejected something, sent in [`Message::Fault`] as one byte. The suggested

@@ -9,6 +9,7 @@ mod frame;
 mod stuffing;
 
 use super::*;
+use crate::reduced::Sample;
 use proptest::prelude::*;
 
 /// Every f32 bit pattern (NaNs with any payload, subnormals, ±0, ±∞), plus the specials often.
@@ -70,9 +71,11 @@ fn any_message() -> impl Strategy<Value = Message> {
                 |(seq, time_us, flexion_rad, force_n, moment_nm)| Message::Sample {
                     seq,
                     time_us,
-                    flexion_rad,
-                    force_n,
-                    moment_nm,
+                    sample: Sample {
+                        flexion_rad,
+                        force_n,
+                        moment_nm,
+                    },
                 }
             ),
         (
@@ -85,7 +88,7 @@ fn any_message() -> impl Strategy<Value = Message> {
         )
             .prop_map(
                 |(seq, [medial_n, lateral_n, total_n], status, iterations, solve_cycles, flags)| {
-                    Message::Estimate {
+                    Message::Estimate(EstimateReport {
                         seq,
                         medial_n,
                         lateral_n,
@@ -94,7 +97,7 @@ fn any_message() -> impl Strategy<Value = Message> {
                         iterations,
                         solve_cycles,
                         flags,
-                    }
+                    })
                 }
             ),
         any::<[u32; 6]>().prop_map(
@@ -131,49 +134,24 @@ fn same_bits(a: &Message, b: &Message) -> bool {
             Sample {
                 seq,
                 time_us,
-                flexion_rad,
-                force_n,
-                moment_nm,
+                sample: s,
             },
             Sample {
                 seq: seq2,
                 time_us: time_us2,
-                flexion_rad: flexion_rad2,
-                force_n: force_n2,
-                moment_nm: moment_nm2,
+                sample: s2,
             },
         ) => {
             (seq, time_us) == (seq2, time_us2)
-                && flexion_rad.to_bits() == flexion_rad2.to_bits()
-                && bits(*force_n) == bits(*force_n2)
-                && bits(*moment_nm) == bits(*moment_nm2)
+                && s.flexion_rad.to_bits() == s2.flexion_rad.to_bits()
+                && bits(s.force_n) == bits(s2.force_n)
+                && bits(s.moment_nm) == bits(s2.moment_nm)
         }
-        (
-            Estimate {
-                seq,
-                medial_n,
-                lateral_n,
-                total_n,
-                status,
-                iterations,
-                solve_cycles,
-                flags,
-            },
-            Estimate {
-                seq: seq2,
-                medial_n: medial_n2,
-                lateral_n: lateral_n2,
-                total_n: total_n2,
-                status: status2,
-                iterations: iterations2,
-                solve_cycles: solve_cycles2,
-                flags: flags2,
-            },
-        ) => {
-            (seq, status, iterations, solve_cycles, flags)
-                == (seq2, status2, iterations2, solve_cycles2, flags2)
-                && bits([*medial_n, *lateral_n, *total_n])
-                    == bits([*medial_n2, *lateral_n2, *total_n2])
+        (Estimate(e), Estimate(e2)) => {
+            (e.seq, e.status, e.iterations, e.solve_cycles, e.flags)
+                == (e2.seq, e2.status, e2.iterations, e2.solve_cycles, e2.flags)
+                && bits([e.medial_n, e.lateral_n, e.total_n])
+                    == bits([e2.medial_n, e2.lateral_n, e2.total_n])
         }
         // No floats elsewhere: plain equality is bit equality.
         _ => a == b,
@@ -220,14 +198,16 @@ fn worst_cases() -> [(Message, usize); 9] {
             Message::Sample {
                 seq: u32::MAX,
                 time_us: u64::MAX,
-                flexion_rad: max,
-                force_n: [max; 3],
-                moment_nm: [max; 3],
+                sample: Sample {
+                    flexion_rad: max,
+                    force_n: [max; 3],
+                    moment_nm: [max; 3],
+                },
             },
             1 + 5 + 10 + 4 + 12 + 12 + 6,
         ),
         (
-            Message::Estimate {
+            Message::Estimate(EstimateReport {
                 seq: u32::MAX,
                 medial_n: max,
                 lateral_n: max,
@@ -236,7 +216,7 @@ fn worst_cases() -> [(Message, usize); 9] {
                 iterations: u16::MAX,
                 solve_cycles: u32::MAX,
                 flags: u8::MAX,
-            },
+            }),
             1 + 5 + 12 + 1 + 3 + 5 + 1 + 6,
         ),
         (
@@ -270,11 +250,13 @@ fn typical() -> [Message; 6] {
         Message::Sample {
             seq: 12_345,
             time_us: 61_728_000,
-            flexion_rad: 0.3491,
-            force_n: [-152.5, -2480.0, 61.25],
-            moment_nm: [18.5, -3.75, 42.0],
+            sample: Sample {
+                flexion_rad: 0.3491,
+                force_n: [-152.5, -2480.0, 61.25],
+                moment_nm: [18.5, -3.75, 42.0],
+            },
         },
-        Message::Estimate {
+        Message::Estimate(EstimateReport {
             seq: 12_345,
             medial_n: 1510.5,
             lateral_n: 970.25,
@@ -283,7 +265,7 @@ fn typical() -> [Message; 6] {
             iterations: 7,
             solve_cycles: 48_213,
             flags: estimate_flags::COLD_START,
-        },
+        }),
         Message::ConfigChunk {
             offset: 192,
             data: heapless::Vec::from_slice(&core::array::from_fn::<u8, 64, _>(|i| i as u8 * 4))

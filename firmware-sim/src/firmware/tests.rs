@@ -3,9 +3,10 @@
 
 use std::vec::Vec;
 
+use genu_core::reduced::Sample;
 use genu_core::wire::{
-    self, CONFIG_CHUNK_LEN, CRC, FaultCode, MAX_FRAME_LEN, Message, MessageAccumulator,
-    PROTOCOL_VERSION, estimate_flags, estimate_status,
+    self, CONFIG_CHUNK_LEN, CRC, EstimateReport, FaultCode, MAX_FRAME_LEN, Message,
+    MessageAccumulator, PROTOCOL_VERSION, estimate_flags, estimate_status,
 };
 
 use super::*;
@@ -30,19 +31,19 @@ impl Model for Linear {
         }
     }
 
-    fn step(&mut self, input: &Input) -> Output {
+    fn step(&mut self, input: &Sample) -> EstimateReport {
         predict(self.gain, input)
     }
 }
 
-fn predict(gain: f32, input: &Input) -> Output {
+fn predict(gain: f32, input: &Sample) -> EstimateReport {
     let half = gain * -input.force_n[1] * 0.5;
     let medial_n = half + input.moment_nm[0];
     let lateral_n = half - input.moment_nm[0];
     let finite = [input.flexion_rad, input.force_n[1], input.moment_nm[0]]
         .iter()
         .all(|v| v.is_finite());
-    Output {
+    EstimateReport {
         medial_n,
         lateral_n,
         total_n: medial_n + lateral_n,
@@ -52,7 +53,7 @@ fn predict(gain: f32, input: &Input) -> Output {
             estimate_status::SAMPLE_REJECTED
         },
         iterations: 1,
-        flags: 0,
+        ..EstimateReport::default()
     }
 }
 
@@ -128,21 +129,19 @@ fn upload(fw: &mut Rig, bytes: &[u8], crc32: u32, version: u16) -> Vec<Message> 
     received(fw)
 }
 
-fn input(i: u32) -> Input {
-    Input {
+fn input(i: u32) -> Sample {
+    Sample {
         flexion_rad: 0.01 * i as f32,
         force_n: [3.0, -700.0 - i as f32, 1.0],
         moment_nm: [0.1 * i as f32, 0.0, -2.0],
     }
 }
 
-fn sample(seq: u32, time_us: u64, input: &Input) -> Message {
+fn sample(seq: u32, time_us: u64, input: &Sample) -> Message {
     Message::Sample {
         seq,
         time_us,
-        flexion_rad: input.flexion_rad,
-        force_n: input.force_n,
-        moment_nm: input.moment_nm,
+        sample: *input,
     }
 }
 
@@ -162,8 +161,12 @@ fn run_sample(fw: &mut Rig, seq: u32) -> Vec<Message> {
     received(fw)
 }
 
-fn estimate_of(seq: u32, output: &Output, solve_cycles: u32) -> Message {
-    super::estimate_message(seq, output, solve_cycles)
+fn estimate_of(seq: u32, output: &EstimateReport, solve_cycles: u32) -> Message {
+    Message::Estimate(EstimateReport {
+        seq,
+        solve_cycles,
+        ..*output
+    })
 }
 
 fn configured(gain: f32) -> Rig {
@@ -215,11 +218,11 @@ fn samples_before_any_configuration_are_answered_not_configured() {
     let answers = run_sample(&mut fw, 0);
     assert!(matches!(
         answers.as_slice(),
-        [Message::Estimate {
+        [Message::Estimate(EstimateReport {
             seq: 0,
             status: estimate_status::NOT_CONFIGURED,
             ..
-        }]
+        })]
     ));
 }
 
@@ -393,7 +396,7 @@ fn a_full_queue_drops_and_counts_every_sample_it_cannot_hold() {
     let seqs: Vec<u32> = answers
         .iter()
         .map(|m| match m {
-            Message::Estimate { seq, flags: 0, .. } => *seq,
+            Message::Estimate(EstimateReport { seq, flags: 0, .. }) => *seq,
             other => panic!("unexpected {other:?}"),
         })
         .collect();
@@ -414,7 +417,7 @@ fn a_sample_that_waited_too_long_gets_the_held_estimate_flagged_stale() {
         .advance_us(PERIOD_US * u64::from(stale_after + 1));
     fw.tick();
     let held = predict(1.0, &input(0));
-    let expected = Output {
+    let expected = EstimateReport {
         flags: estimate_flags::STALE,
         iterations: 0,
         ..held
@@ -434,7 +437,7 @@ fn a_repeated_or_older_seq_is_stale() {
     let mut fw = configured(1.0);
     run_sample(&mut fw, 5);
     let held = predict(1.0, &input(5));
-    let expected = Output {
+    let expected = EstimateReport {
         flags: estimate_flags::STALE,
         iterations: 0,
         ..held
@@ -464,7 +467,7 @@ fn a_solve_over_budget_is_a_flagged_deadline_miss() {
     });
     let bytes = config_bytes(1.0, 0);
     upload(&mut fw, &bytes, CRC.checksum(&bytes), 1);
-    let expected = Output {
+    let expected = EstimateReport {
         flags: estimate_flags::DEADLINE_MISSED,
         ..predict(1.0, &input(0))
     };

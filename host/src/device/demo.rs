@@ -395,10 +395,10 @@ pub fn plot_title(inputs: &DemoInputs) -> String {
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
     use super::*;
-    use crate::device::link::EstimateFrame;
+    use genu_core::wire::EstimateReport;
 
-    fn frame(seq: u32, total_n: f32, status: u8, flags: u8) -> EstimateFrame {
-        EstimateFrame {
+    fn frame(seq: u32, total_n: f32, status: u8, flags: u8) -> EstimateReport {
+        EstimateReport {
             seq,
             medial_n: 0.6 * total_n,
             lateral_n: 0.4 * total_n,

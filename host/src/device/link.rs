@@ -27,9 +27,7 @@ pub use device::{
     DeviceHandle, DeviceOptions, HostClock, PortLink, StdioLink, run_stdio_device, spawn_device,
 };
 pub use process::{DeviceProcess, ProcessInput, STDIO_PREFIX};
-pub use session::{
-    EstimateFrame, FrameSink, Session, StreamOptions, StreamRecord, TimedSample, open_pty,
-};
+pub use session::{FrameSink, Session, StreamOptions, StreamRecord, TimedSample, open_pty};
 
 use std::path::PathBuf;
 

@@ -188,16 +188,9 @@ pub fn synthetic_gait(n: u32, rate_hz: u32, body_weight_n: f32) -> Vec<StreamSam
     #[allow(clippy::cast_precision_loss)] // sample rates are far below 2²⁴
     let rate = rate_hz as f32;
     (0..n)
-        .map(|i| {
-            let input = genu_firmware_sim::gait::sample(i, rate, body_weight_n);
-            StreamSample {
-                time_s: f64::from(i) / f64::from(rate_hz),
-                sample: Sample {
-                    flexion_rad: input.flexion_rad,
-                    force_n: input.force_n,
-                    moment_nm: input.moment_nm,
-                },
-            }
+        .map(|i| StreamSample {
+            time_s: f64::from(i) / f64::from(rate_hz),
+            sample: genu_firmware_sim::gait::sample(i, rate, body_weight_n),
         })
         .collect()
 }

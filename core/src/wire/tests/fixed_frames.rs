@@ -13,9 +13,11 @@ fn sample() -> Message {
     Message::Sample {
         seq: 0x0102_0304,
         time_us: 1_234_567_890_123,
-        flexion_rad: 0.5,
-        force_n: [12.5, -702.25, -3.0],
-        moment_nm: [-18.5, 1.25, -6.0],
+        sample: crate::reduced::Sample {
+            flexion_rad: 0.5,
+            force_n: [12.5, -702.25, -3.0],
+            moment_nm: [-18.5, 1.25, -6.0],
+        },
     }
 }
 
@@ -34,7 +36,7 @@ const SAMPLE_FRAME: [u8; 45] = [
 /// `Estimate { seq 291, medial 1080.2007 N, lateral 127.94137 N, total 1208.1421 N, SOLVED,
 /// 3 iterations, 18 080 cycles, FLEXION_CLAMPED | COLD_START }`.
 fn estimate() -> Message {
-    Message::Estimate {
+    Message::Estimate(EstimateReport {
         seq: 291,
         medial_n: 1080.2007,
         lateral_n: 127.94137,
@@ -43,7 +45,7 @@ fn estimate() -> Message {
         iterations: 3,
         solve_cycles: 18_080,
         flags: estimate_flags::FLEXION_CLAMPED | estimate_flags::COLD_START,
-    }
+    })
 }
 
 /// Its postcard payload: tag 6, varint seq, three f32, status, varint iterations, varint

@@ -96,11 +96,7 @@ pub fn timed(samples: &[StreamSample]) -> Vec<TimedSample> {
         .iter()
         .map(|s| TimedSample {
             time_us: ((s.time_s - t0) * 1e6).round().max(0.0) as u64,
-            input: genu_firmware_sim::Input {
-                flexion_rad: s.sample.flexion_rad,
-                force_n: s.sample.force_n,
-                moment_nm: s.sample.moment_nm,
-            },
+            sample: s.sample,
         })
         .collect()
 }

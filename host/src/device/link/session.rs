@@ -8,11 +8,11 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
+use genu_core::reduced::Sample;
 use genu_core::wire::{
-    self, CONFIG_CHUNK_LEN, CRC, MAX_FRAME_LEN, Message, MessageAccumulator, PROTOCOL_VERSION,
-    WireError,
+    self, CONFIG_CHUNK_LEN, CRC, EstimateReport, MAX_FRAME_LEN, Message, MessageAccumulator,
+    PROTOCOL_VERSION, WireError,
 };
-use genu_firmware_sim::Input;
 use serialport::TTYPort;
 
 use super::LinkError;
@@ -46,34 +46,13 @@ impl<W: Write> FrameSink for FaultInjector<W> {
     }
 }
 
-/// One sample of a stream: its time and the model inputs.
+/// One sample of a stream as it is sent: its time and the sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimedSample {
     /// Acquisition time in microseconds.
     pub time_us: u64,
-    /// The inputs.
-    pub input: Input,
-}
-
-/// An `Estimate` as received.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EstimateFrame {
-    /// The sample's `seq`.
-    pub seq: u32,
-    /// Medial contact force.
-    pub medial_n: f32,
-    /// Lateral contact force.
-    pub lateral_n: f32,
-    /// Total contact force.
-    pub total_n: f32,
-    /// `genu_core::wire::estimate_status`.
-    pub status: u8,
-    /// Solver iterations.
-    pub iterations: u16,
-    /// Solve cost on the device's cycle counter.
-    pub solve_cycles: u32,
-    /// `genu_core::wire::estimate_flags`.
-    pub flags: u8,
+    /// Flexion and knee load.
+    pub sample: Sample,
 }
 
 /// How [`Session::stream`] paces the samples.
@@ -104,7 +83,7 @@ pub struct StreamRecord {
     /// Per sample (index = `seq`), every estimate received for it, in arrival order: none if
     /// it was lost, two or more if the link duplicated or reordered it (the extra ones are
     /// flagged `STALE`).
-    pub answers: Vec<Vec<EstimateFrame>>,
+    pub answers: Vec<Vec<EstimateReport>>,
     /// Samples written.
     pub samples_sent: u64,
     /// The last `Stats` the device sent.
@@ -355,9 +334,7 @@ impl<W: FrameSink> Session<W> {
             self.send(&Message::Sample {
                 seq,
                 time_us: sample.time_us,
-                flexion_rad: sample.input.flexion_rad,
-                force_n: sample.input.force_n,
-                moment_nm: sample.input.moment_nm,
+                sample: sample.sample,
             })?;
             record.samples_sent += 1;
             in_flight.push_back(seq);
@@ -384,31 +361,13 @@ impl<W: FrameSink> Session<W> {
             any = true;
             wait = Duration::ZERO;
             match message {
-                Message::Estimate {
-                    seq,
-                    medial_n,
-                    lateral_n,
-                    total_n,
-                    status,
-                    iterations,
-                    solve_cycles,
-                    flags,
-                } => {
+                Message::Estimate(estimate) => {
                     // The device answers in order: everything up to `seq` is settled.
-                    while in_flight.front().is_some_and(|&s| s <= seq) {
+                    while in_flight.front().is_some_and(|&s| s <= estimate.seq) {
                         in_flight.pop_front();
                     }
-                    if let Some(answers) = record.answers.get_mut(seq as usize) {
-                        answers.push(EstimateFrame {
-                            seq,
-                            medial_n,
-                            lateral_n,
-                            total_n,
-                            status,
-                            iterations,
-                            solve_cycles,
-                            flags,
-                        });
+                    if let Some(answers) = record.answers.get_mut(estimate.seq as usize) {
+                        answers.push(estimate);
                     }
                 }
                 Message::Stats { .. } => record.device_stats = Some(message),
