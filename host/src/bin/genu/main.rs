@@ -6,15 +6,10 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
-#[path = "genu/demo.rs"]
 mod demo;
-#[path = "genu/forces.rs"]
 mod forces;
-#[path = "genu/kinematics.rs"]
 mod kinematics;
-#[path = "genu/reduce.rs"]
 mod reduce;
-#[path = "genu/validate.rs"]
 mod validate;
 
 use genu_host::contact_points::contact::{self, ContactConfig, ContactModel, table};
