@@ -7,6 +7,8 @@ use anyhow::{Context, Result};
 use genu_host::device::demo::{self, DemoInputs, DemoOptions};
 use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
 
+use crate::output;
+
 /// The arguments of `genu demo`.
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
@@ -54,9 +56,9 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         corruption: args.corruption_percent / 100.0,
         seed: args.seed,
     };
-    let bar = indicatif::ProgressBar::new(inputs.samples.len() as u64).with_style(
-        indicatif::ProgressStyle::with_template("demo {bar:40} {pos}/{len} samples {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    let bar = output::progress_bar(
+        inputs.samples.len() as u64,
+        "demo {bar:40} {pos}/{len} samples {eta}",
     );
     let report = demo::run(&inputs, &options, &mut |n| bar.set_position(n))
         .with_context(|| format!("device in the loop on {}", inputs.stream_source))?;
@@ -86,8 +88,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             csv: &csv,
             plot: &png,
         };
-        println!("{}", serde_json::to_string_pretty(&json)?);
-        return Ok(());
+        return output::print_json(&json);
     }
     let p = &report.peaks;
     println!("stream: {}", inputs.stream_source);

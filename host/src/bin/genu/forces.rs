@@ -1,22 +1,24 @@
 //! `genu forces`: the medial and lateral knee contact forces of a gait trial over stance by
 //! static optimisation (`genu_host::msk::forces::contact`: kinematics path (a), consistent
 //! derivatives, the stance plate's filtered ground reaction, Dumas 2007 inertia, gait2392
-//! muscles, clarabel), as `<stem>_forces.csv` / `.sto` (names fixed by issue 5) and the muscle
-//! forces as `<stem>_muscle_forces.sto`; the knee loads of the inverse dynamics
+//! muscles, clarabel), as `<stem>_forces.csv` / `.sto` (stable names and columns) and the
+//! muscle forces as `<stem>_muscle_forces.sto`; the knee loads of the inverse dynamics
 //! (`<stem>_knee_loads.csv` / `.sto`) and the device estimator's input stream (`--stream`).
 
-use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use genu_host::Side;
 use genu_host::io::implant::body_weight_n;
-use genu_host::io::sto::{Table, write_sto};
 use genu_host::msk::forces::contact::{self, ForcesRun};
 use genu_host::msk::forces::inverse_dynamics::{InverseDynamicsOptions, JW_BODY_MASS_KG};
+use genu_host::msk::gait::StanceCurve;
+use genu_host::msk::newton_euler::KneeLoads;
 use genu_host::msk::static_opt::StaticOptConfig;
+use serde::Serialize;
 
 use crate::kinematics::{KneeChoice, knee_model};
+use crate::output::{self, Columns, Time};
 
 /// The trial run when none is given (in the data directory).
 pub const DEFAULT_TRIAL: &str = "gc4-jw/jw_ngait_og3.c3d";
@@ -24,7 +26,7 @@ pub const DEFAULT_TRIAL: &str = "gc4-jw/jw_ngait_og3.c3d";
 /// The muscle model used when none is given (in the data directory).
 pub const DEFAULT_OSIM: &str = "gait2392/gait2392_thelen2003muscle.osim";
 
-/// The columns of `<stem>_forces.csv` (issue 5; keep them stable).
+/// The columns of `<stem>_forces.csv` (stable: users' scripts read them by name).
 pub const FORCES_COLUMNS: [&str; 12] = [
     "time_s",
     "stance_pct",
@@ -62,11 +64,6 @@ pub struct ModelArgs {
 }
 
 impl ModelArgs {
-    /// The leg.
-    pub fn side(&self) -> Side {
-        self.side
-    }
-
     /// The inverse-dynamics options (JW's, with this mass and leg).
     pub fn options(&self) -> Result<InverseDynamicsOptions> {
         anyhow::ensure!(
@@ -76,7 +73,7 @@ impl ModelArgs {
         );
         Ok(InverseDynamicsOptions {
             body_mass_kg: self.mass_kg,
-            side: self.side(),
+            side: self.side,
             ..InverseDynamicsOptions::jw()
         })
     }
@@ -103,7 +100,7 @@ impl ModelArgs {
 /// Runs the whole pipeline for one knee with a progress bar (hidden off a terminal); the
 /// muscles left out and the failed frames are reported on stderr.
 pub fn run_pipeline(
-    trial: &std::path::Path,
+    trial: &Path,
     knee: KneeChoice,
     model: &ModelArgs,
     osim: &genu_host::io::osim::Model,
@@ -111,14 +108,7 @@ pub fn run_pipeline(
     let knee_model = knee_model(knee, model.trajectory.as_deref())?;
     let options = model.options()?;
     let config = model.static_opt()?;
-    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        indicatif::ProgressBar::new(0).with_style(
-            indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len} frames {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        )
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
     let name = knee.name();
     bar.set_message(format!("{name} kinematics"));
     let mut stage = 0;
@@ -144,27 +134,21 @@ pub fn run_pipeline(
     Ok(run)
 }
 
-/// Writes `<stem><suffix>_forces.csv` and `.sto` (one row per stance frame, failed frames with
-/// NaN forces and their status) and `<stem><suffix>_muscle_forces.sto`; returns the paths.
-pub fn write_forces(
-    dir: &std::path::Path,
-    stem: &str,
-    run: &ForcesRun,
-    mass_kg: f64,
-) -> Result<[PathBuf; 3]> {
+/// Writes `<stem>_forces.csv` and `.sto` (one row per stance frame, failed frames with NaN
+/// forces and their status) and `<stem>_muscle_forces.sto`; returns the paths.
+pub fn write_forces(dir: &Path, stem: &str, run: &ForcesRun, mass_kg: f64) -> Result<[PathBuf; 3]> {
     let bw = body_weight_n(mass_kg);
     let frames = &run.contact.frames;
-    let mut columns: Vec<Vec<f64>> =
-        vec![Vec::with_capacity(frames.len()); FORCES_COLUMNS.len() - 1];
-    let mut status = Vec::with_capacity(frames.len());
     let nan = f64::NAN;
+    let mut rows: Vec<[f64; 11]> = Vec::with_capacity(frames.len());
+    let mut status = Vec::with_capacity(frames.len());
     for f in frames {
         let loads = &run.trial.dynamics.frames[f.frame].loads;
         let (m, l, t, mr, st) = match &f.outcome {
             Ok(s) => (s.medial_n, s.lateral_n, s.total_n(), s.mr(), "solved"),
             Err(e) => (nan, nan, nan, nan, e.status()),
         };
-        let row = [
+        rows.push([
             f.time_s,
             f.stance_pct,
             m,
@@ -176,99 +160,169 @@ pub fn write_forces(
             mr,
             loads.kam_nm,
             loads.kfm_nm,
-        ];
-        for (c, v) in columns.iter_mut().zip(row) {
-            c.push(v);
-        }
+        ]);
         status.push(st);
     }
+    let numbers = &FORCES_COLUMNS[..FORCES_COLUMNS.len() - 1];
+    let mut table = Columns::new(
+        numbers
+            .iter()
+            .enumerate()
+            .map(|(k, name)| (*name, rows.iter().map(|r| r[k]).collect())),
+    );
     let csv_path = dir.join(format!("{stem}_forces.csv"));
-    let mut w = create(&csv_path)?;
-    writeln!(w, "{}", FORCES_COLUMNS.join(","))?;
-    for (i, st) in status.iter().enumerate() {
-        let cells: Vec<String> = columns.iter().map(|c| format!("{:.6}", c[i])).collect();
-        writeln!(w, "{},{st}", cells.join(","))?;
-    }
-    w.flush()
-        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    table.write_csv(
+        &csv_path,
+        Some((FORCES_COLUMNS[FORCES_COLUMNS.len() - 1], &status)),
+    )?;
 
     // The .sto: numbers only, so the status is a code (1 solved, 0 failed).
-    let sto_path = dir.join(format!("{stem}_forces.sto"));
-    let mut labels: Vec<String> = std::iter::once("time".to_owned())
-        .chain(
-            FORCES_COLUMNS[1..FORCES_COLUMNS.len() - 1]
-                .iter()
-                .map(|s| (*s).to_owned()),
-        )
+    let solved = frames
+        .iter()
+        .map(|f| if f.outcome.is_ok() { 1.0 } else { 0.0 })
         .collect();
-    labels.push("solved".to_owned());
-    let mut sto_columns = columns.clone();
-    sto_columns.push(
-        frames
-            .iter()
-            .map(|f| if f.outcome.is_ok() { 1.0 } else { 0.0 })
-            .collect(),
-    );
-    let table = Table::new(
-        format!("{stem} knee contact forces (genu forces)"),
-        labels,
-        sto_columns,
-    )?;
-    write_sto(&sto_path, &table).with_context(|| format!("cannot write {}", sto_path.display()))?;
+    table.push("solved", solved);
+    let sto_path = dir.join(format!("{stem}_forces.sto"));
+    let title = format!("{stem} knee contact forces (genu forces)");
+    table.write_sto(&sto_path, &title, Time::First, None)?;
 
     let muscles_path = dir.join(format!("{stem}_muscle_forces.sto"));
-    let mut labels = vec!["time".to_owned()];
-    labels.extend(run.contact.muscles.iter().cloned());
-    let mut m_columns = vec![columns[0].clone()];
-    for j in 0..run.contact.muscles.len() {
-        m_columns.push(
-            frames
-                .iter()
-                .map(|f| f.outcome.as_ref().map_or(nan, |s| s.muscle_forces_n[j]))
-                .collect(),
-        );
+    let mut muscles = Columns::new([("time", frames.iter().map(|f| f.time_s).collect())]);
+    for (j, name) in run.contact.muscles.iter().enumerate() {
+        let forces = frames
+            .iter()
+            .map(|f| f.outcome.as_ref().map_or(nan, |s| s.muscle_forces_n[j]))
+            .collect();
+        muscles.push(name.clone(), forces);
     }
-    let table = Table::new(
-        format!("{stem} muscle forces, N (genu forces)"),
-        labels,
-        m_columns,
-    )?;
-    write_sto(&muscles_path, &table)
-        .with_context(|| format!("cannot write {}", muscles_path.display()))?;
+    let title = format!("{stem} muscle forces, N (genu forces)");
+    muscles.write_sto(&muscles_path, &title, Time::First, None)?;
     Ok([csv_path, sto_path, muscles_path])
 }
 
-/// The JSON summary of a run's contact forces: frames, solved, residual, peaks (N and BW).
-pub fn contact_summary(run: &ForcesRun, mass_kg: f64) -> serde_json::Value {
-    let c = &run.contact;
-    let bw = body_weight_n(mass_kg);
-    let peaks = c
-        .stance_curves(&run.trial.dynamics.stance)
-        .ok()
-        .map(|curves| {
-            let mut o = serde_json::Map::new();
-            for (name, curve) in ["medial", "lateral", "total"].iter().zip(&curves) {
-                let p = curve.peaks();
-                o.insert(
-                    (*name).to_owned(),
-                    serde_json::json!({
-                        "pk1_n": p.pk1, "pk1_bw": p.pk1 / bw, "pk1_pct": p.pk1_pct,
-                        "pk2_n": p.pk2, "pk2_bw": p.pk2 / bw, "pk2_pct": p.pk2_pct,
-                        "impulse_n_s": curve.impulse(),
-                    }),
-                );
-            }
-            serde_json::Value::Object(o)
-        });
-    serde_json::json!({
-        "frames": c.frames.len(),
-        "frames_solved": c.frames_solved(),
-        "max_equilibrium_residual": c.max_equilibrium_residual(),
-        "peaks": peaks,
-        "muscles": c.muscles.len(),
-        "skipped_muscles": run.leg.skipped.iter().map(ToString::to_string).collect::<Vec<_>>(),
-        "failed_frames": c.frames.iter().filter_map(|f| f.outcome.as_ref().err().map(|e| serde_json::json!({"frame": f.frame, "status": e.status(), "error": e.to_string()}))).collect::<Vec<_>>(),
-    })
+/// The `--json` summary of a run's contact forces (keys in alphabetical order, as printed).
+#[derive(Debug, Clone, Serialize)]
+pub struct ContactSummary {
+    /// The stance frames that failed: frame, status and why.
+    pub failed_frames: Vec<FailedFrame>,
+    /// Stance frames.
+    pub frames: usize,
+    /// Stance frames solved.
+    pub frames_solved: usize,
+    /// Largest equilibrium residual of a solved frame (N).
+    pub max_equilibrium_residual: f64,
+    /// Musculotendon units in the model.
+    pub muscles: usize,
+    /// pk1, pk2 and impulse of each curve over stance; `null` without a solved stance.
+    pub peaks: Option<CompartmentPeaks>,
+    /// The units left out of the model, and why.
+    pub skipped_muscles: Vec<String>,
+}
+
+/// A stance frame the static optimisation did not solve.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailedFrame {
+    /// Why, in words.
+    pub error: String,
+    /// The trial frame (0-based).
+    pub frame: usize,
+    /// The failure's status word.
+    pub status: &'static str,
+}
+
+/// The peaks of the medial, lateral and total curves.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CompartmentPeaks {
+    /// Lateral.
+    pub lateral: CurvePeaks,
+    /// Medial.
+    pub medial: CurvePeaks,
+    /// Total.
+    pub total: CurvePeaks,
+}
+
+/// pk1 and pk2 of a force curve over stance (N, BW, % stance) and its impulse.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CurvePeaks {
+    /// Impulse over stance (N·s).
+    pub impulse_n_s: f64,
+    /// First peak (BW).
+    pub pk1_bw: f64,
+    /// First peak (N).
+    pub pk1_n: f64,
+    /// Where the first peak is (% stance).
+    pub pk1_pct: f64,
+    /// Second peak (BW).
+    pub pk2_bw: f64,
+    /// Second peak (N).
+    pub pk2_n: f64,
+    /// Where the second peak is (% stance).
+    pub pk2_pct: f64,
+}
+
+impl CurvePeaks {
+    fn of(curve: &StanceCurve, bw: f64) -> Self {
+        let p = curve.peaks();
+        Self {
+            impulse_n_s: curve.impulse(),
+            pk1_bw: p.pk1 / bw,
+            pk1_n: p.pk1,
+            pk1_pct: p.pk1_pct,
+            pk2_bw: p.pk2 / bw,
+            pk2_n: p.pk2,
+            pk2_pct: p.pk2_pct,
+        }
+    }
+}
+
+impl ContactSummary {
+    /// The summary of `run` for a subject of `mass_kg`.
+    pub fn of(run: &ForcesRun, mass_kg: f64) -> Self {
+        let c = &run.contact;
+        let bw = body_weight_n(mass_kg);
+        let peaks =
+            c.stance_curves(&run.trial.dynamics.stance)
+                .ok()
+                .map(|[medial, lateral, total]| CompartmentPeaks {
+                    lateral: CurvePeaks::of(&lateral, bw),
+                    medial: CurvePeaks::of(&medial, bw),
+                    total: CurvePeaks::of(&total, bw),
+                });
+        Self {
+            failed_frames: c
+                .frames
+                .iter()
+                .filter_map(|f| {
+                    f.outcome.as_ref().err().map(|e| FailedFrame {
+                        error: e.to_string(),
+                        frame: f.frame,
+                        status: e.status(),
+                    })
+                })
+                .collect(),
+            frames: c.frames.len(),
+            frames_solved: c.frames_solved(),
+            max_equilibrium_residual: c.max_equilibrium_residual(),
+            muscles: c.muscles.len(),
+            peaks,
+            skipped_muscles: run.leg.skipped.iter().map(ToString::to_string).collect(),
+        }
+    }
+}
+
+/// The `--json` summary of `genu forces` (keys in alphabetical order).
+#[derive(Debug, Clone, Serialize)]
+struct ForcesSummary {
+    axial_force_n_max: f64,
+    contact: ContactSummary,
+    frames: usize,
+    kam_nm_max: f64,
+    kfm_nm_max: f64,
+    knee: &'static str,
+    stance_end_s: f64,
+    stance_frames: usize,
+    stance_plate: usize,
+    stance_start_s: f64,
 }
 
 /// The arguments of `genu forces`.
@@ -297,24 +351,32 @@ pub struct ForcesArgs {
     json: bool,
 }
 
+/// The knee-load columns of `<stem>_knee_loads.csv` (one row per trial frame).
+const KNEE_LOAD_COLUMNS: [&str; 9] = [
+    "time_s",
+    "stance_pct",
+    "knee_flexion_deg",
+    "force_x_n",
+    "force_y_n",
+    "force_z_n",
+    "kam_nm",
+    "kfm_nm",
+    "rotation_nm",
+];
+
 /// Runs `genu forces`.
 pub fn run(args: &ForcesArgs) -> Result<()> {
-    let side = args.model.side();
     let trial_path = args
         .trial
         .clone()
         .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_TRIAL));
     let osim = args.model.osim()?;
     let forces = run_pipeline(&trial_path, args.knee, &args.model, &osim)?;
-    let run = &forces.trial;
-    let d = &run.dynamics;
+    let d = &forces.trial.dynamics;
     let mass_kg = args.model.mass_kg;
 
-    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from("."));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let stem = trial_path
-        .file_stem()
-        .map_or("trial".into(), |s| s.to_string_lossy().into_owned());
+    let dir = output::out_dir(args.out.as_deref())?;
+    let stem = output::stem(&trial_path);
     let span = (d.stance.end_s - d.stance.start_s).max(f64::MIN_POSITIVE);
     let stance_pct = |t: f64, in_stance: bool| {
         if in_stance {
@@ -325,53 +387,39 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
     };
 
     let forces_paths = write_forces(&dir, &stem, &forces, mass_kg)?;
+    let rows: Vec<[f64; 9]> = d
+        .frames
+        .iter()
+        .map(|f| {
+            let l = &f.loads;
+            [
+                f.time_s,
+                stance_pct(f.time_s, f.in_stance),
+                f.flexion_rad.to_degrees(),
+                l.force_tibia_n.x,
+                l.force_tibia_n.y,
+                l.force_tibia_n.z,
+                l.kam_nm,
+                l.kfm_nm,
+                l.rotation_nm,
+            ]
+        })
+        .collect();
+    let loads = Columns::new(
+        KNEE_LOAD_COLUMNS
+            .iter()
+            .enumerate()
+            .map(|(k, name)| (*name, rows.iter().map(|r| r[k]).collect())),
+    );
     let csv_path = dir.join(format!("{stem}_knee_loads.csv"));
-    let mut w = create(&csv_path)?;
-    writeln!(
-        w,
-        "time_s,stance_pct,knee_flexion_deg,force_x_n,force_y_n,force_z_n,kam_nm,kfm_nm,rotation_nm"
-    )?;
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); 9];
-    for f in &d.frames {
-        let l = &f.loads;
-        let row = [
-            f.time_s,
-            stance_pct(f.time_s, f.in_stance),
-            f.flexion_rad.to_degrees(),
-            l.force_tibia_n.x,
-            l.force_tibia_n.y,
-            l.force_tibia_n.z,
-            l.kam_nm,
-            l.kfm_nm,
-            l.rotation_nm,
-        ];
-        let cells: Vec<String> = row.iter().map(|v| format!("{v:.6}")).collect();
-        writeln!(w, "{}", cells.join(","))?;
-        for (c, v) in columns.iter_mut().zip(row) {
-            c.push(v);
-        }
-    }
-    w.flush()
-        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    loads.write_csv(&csv_path, None)?;
     let sto_path = dir.join(format!("{stem}_knee_loads.sto"));
-    let labels = [
-        "time",
-        "stance_pct",
-        "knee_flexion_deg",
-        "force_x_n",
-        "force_y_n",
-        "force_z_n",
-        "kam_nm",
-        "kfm_nm",
-        "rotation_nm",
-    ];
-    let mut table = Table::new(
-        format!("{stem} knee loads (genu forces)"),
-        labels.iter().map(|s| (*s).to_owned()).collect(),
-        columns,
+    loads.write_sto(
+        &sto_path,
+        &format!("{stem} knee loads (genu forces)"),
+        Time::First,
+        Some(true),
     )?;
-    table.set_in_degrees(true);
-    write_sto(&sto_path, &table).with_context(|| format!("cannot write {}", sto_path.display()))?;
 
     if let Some(stream_path) = &args.stream {
         let rows = genu_host::device::stream::from_inverse_dynamics(d, args.stream_stance_only);
@@ -388,7 +436,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         );
         let source = format!(
             "source: {shown}, {} leg, {} kg, {window}",
-            side.name(),
+            args.model.side.name(),
             mass_kg
         );
         let command = format!(
@@ -399,72 +447,59 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         genu_host::device::stream::write(stream_path, &rows, &[&source, &command, conventions])?;
     }
 
-    let max = |f: fn(&genu_host::msk::newton_euler::KneeLoads) -> f64| {
+    let max = |f: fn(&KneeLoads) -> f64| {
         d.stance_frames()
             .map(|k| f(&k.loads))
             .fold(f64::NAN, f64::max)
     };
-    let summary = serde_json::json!({
-        "frames": d.frames.len(),
-        "stance_frames": d.stance_frames().count(),
-        "stance_start_s": d.stance.start_s,
-        "stance_end_s": d.stance.end_s,
-        "stance_plate": d.stance.plate + 1,
-        "kam_nm_max": max(|l| l.kam_nm),
-        "kfm_nm_max": max(|l| l.kfm_nm),
-        "axial_force_n_max": max(|l| -l.force_tibia_n.y),
-        "knee": args.knee.name(),
-        "contact": contact_summary(&forces, mass_kg),
-    });
+    let summary = ForcesSummary {
+        axial_force_n_max: max(|l| -l.force_tibia_n.y),
+        contact: ContactSummary::of(&forces, mass_kg),
+        frames: d.frames.len(),
+        kam_nm_max: max(|l| l.kam_nm),
+        kfm_nm_max: max(|l| l.kfm_nm),
+        knee: args.knee.name(),
+        stance_end_s: d.stance.end_s,
+        stance_frames: d.stance_frames().count(),
+        stance_plate: d.stance.plate + 1,
+        stance_start_s: d.stance.start_s,
+    };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
+        return output::print_json(&summary);
+    }
+    println!(
+        "{} frames, stance {:.3}-{:.3} s on plate {} ({} frames)",
+        summary.frames,
+        summary.stance_start_s,
+        summary.stance_end_s,
+        summary.stance_plate,
+        summary.stance_frames
+    );
+    println!(
+        "stance maxima: KAM {:.1} N·m, KFM {:.1} N·m, axial force {:.0} N",
+        summary.kam_nm_max, summary.kfm_nm_max, summary.axial_force_n_max
+    );
+    let c = &summary.contact;
+    println!(
+        "{} knee: {}/{} stance frames solved, max equilibrium residual {:.1e} N",
+        summary.knee, c.frames_solved, c.frames, c.max_equilibrium_residual
+    );
+    let peaks = c.peaks.map(|p| [p.medial, p.lateral, p.total]);
+    for (k, name) in ["medial", "lateral", "total"].into_iter().enumerate() {
+        let p = peaks.map(|p| p[k]);
         println!(
-            "{} frames, stance {:.3}-{:.3} s on plate {} ({} frames)",
-            d.frames.len(),
-            d.stance.start_s,
-            d.stance.end_s,
-            d.stance.plate + 1,
-            d.stance_frames().count()
+            "{name:>7}: pk1 {:.2} BW at {}%, pk2 {:.2} BW at {}%",
+            p.map_or(f64::NAN, |p| p.pk1_bw),
+            output::json_number(p.map(|p| p.pk1_pct)),
+            p.map_or(f64::NAN, |p| p.pk2_bw),
+            output::json_number(p.map(|p| p.pk2_pct))
         );
-        println!(
-            "stance maxima: KAM {:.1} N·m, KFM {:.1} N·m, axial force {:.0} N",
-            summary["kam_nm_max"].as_f64().unwrap_or(f64::NAN),
-            summary["kfm_nm_max"].as_f64().unwrap_or(f64::NAN),
-            summary["axial_force_n_max"].as_f64().unwrap_or(f64::NAN)
-        );
-        let c = &summary["contact"];
-        println!(
-            "{} knee: {}/{} stance frames solved, max equilibrium residual {:.1e} N",
-            args.knee.name(),
-            c["frames_solved"],
-            c["frames"],
-            c["max_equilibrium_residual"].as_f64().unwrap_or(f64::NAN)
-        );
-        for name in ["medial", "lateral", "total"] {
-            let p = &c["peaks"][name];
-            println!(
-                "{name:>7}: pk1 {:.2} BW at {}%, pk2 {:.2} BW at {}%",
-                p["pk1_bw"].as_f64().unwrap_or(f64::NAN),
-                p["pk1_pct"],
-                p["pk2_bw"].as_f64().unwrap_or(f64::NAN),
-                p["pk2_pct"]
-            );
-        }
-        for p in &forces_paths {
-            println!("-> {}", p.display());
-        }
-        println!("-> {}", csv_path.display());
-        println!("-> {}", sto_path.display());
-        if let Some(s) = &args.stream {
-            println!("-> {}", s.display());
-        }
+    }
+    for p in forces_paths.iter().chain([&csv_path, &sto_path]) {
+        println!("-> {}", p.display());
+    }
+    if let Some(s) = &args.stream {
+        println!("-> {}", s.display());
     }
     Ok(())
-}
-
-fn create(path: &std::path::Path) -> Result<std::io::BufWriter<std::fs::File>> {
-    Ok(std::io::BufWriter::new(
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
-    ))
 }

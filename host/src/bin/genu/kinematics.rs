@@ -1,5 +1,5 @@
 //! `genu kinematics`: path (a) reference pose, multibody kinematic optimisation, joint angles,
-//! stance detection; CSV, .mot and JSON outputs (names fixed by issue 4).
+//! stance detection; CSV, .mot and JSON outputs (stable names and keys).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -9,13 +9,15 @@ use genu_core::contact::LCP;
 use genu_host::Side;
 use genu_host::io::c3d::read_c3d;
 use genu_host::io::implant::read_implant_csv;
-use genu_host::io::sto::{Table, write_sto};
 use genu_host::io::trial::DEFAULT_COP_THRESHOLD_N;
 use genu_host::msk::angles::leg_angles;
 use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::stance::detect_stance;
+use serde::Serialize;
+
+use crate::output::{self, Columns, Time};
 
 /// The knee joint of `genu kinematics`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -44,6 +46,22 @@ impl KneeChoice {
     }
 }
 
+/// The `--json` summary of `genu kinematics` (keys in alphabetical order; the goniometer's
+/// only with `--implant-forces`).
+#[derive(Debug, Clone, Serialize)]
+struct KinematicsSummary {
+    frames: usize,
+    frames_solved: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    goniometer_r: Option<f64>,
+    marker_rms_mm_mean: f64,
+    max_constraint_residual: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    peak_flexion_error_deg: Option<f64>,
+    stance_end_s: Option<f64>,
+    stance_start_s: Option<f64>,
+}
+
 /// The arguments of `genu kinematics`.
 #[derive(Debug, clap::Args)]
 pub struct KinematicsArgs {
@@ -67,12 +85,6 @@ pub struct KinematicsArgs {
     /// The leg.
     #[arg(long, value_enum, default_value = "right")]
     side: Side,
-}
-
-fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
-    Ok(std::io::BufWriter::new(
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
-    ))
 }
 
 fn pearson(a: &[f64], b: &[f64]) -> f64 {
@@ -120,14 +132,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     let model = Model::from_reference(&pose, knee).context("cannot build the model")?;
 
     let total = trial.frame_count();
-    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        indicatif::ProgressBar::new(total as u64).with_style(
-            indicatif::ProgressStyle::with_template("kinematics {bar:40} {pos}/{len} frames {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        )
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = output::progress_bar(total as u64, "kinematics {bar:40} {pos}/{len} frames {eta}");
     let k = solve_trial(&model, &trial.markers, &MkoOptions::default(), |done| {
         bar.set_position(done as u64)
     })
@@ -145,16 +150,11 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
             })
             .collect();
     let rms = k.marker_rms_m();
-    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from("."));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let stem = args
-        .trial
-        .file_stem()
-        .map_or("trial".into(), |s| s.to_string_lossy().into_owned());
+    let dir = output::out_dir(args.out.as_deref())?;
+    let stem = output::stem(&args.trial);
 
-    // The CSV of issue 4.
     let csv_path = dir.join(format!("{stem}_kinematics.csv"));
-    let mut w = create(&csv_path)?;
+    let mut w = output::create(&csv_path)?;
     writeln!(
         w,
         "time_s,knee_flexion_deg,knee_adduction_deg,knee_rotation_deg,hip_flexion_deg,ankle_flexion_deg,constraint_residual,marker_rms_mm,status"
@@ -189,25 +189,24 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         "ankle_adduction",
         "ankle_rotation",
     ];
-    let suffix = side.osim_suffix();
-    let mut labels_mot = vec!["time".to_string()];
-    labels_mot.extend(names.iter().map(|n| format!("{n}{suffix}")));
-    let mut columns = vec![
-        (0..total)
-            .map(|f| trial.frame_time_s(f))
-            .collect::<Vec<_>>(),
-    ];
-    for j in 0..3 {
-        for a in 0..3 {
-            columns.push(angles.iter().map(|x| x[j][a]).collect());
-        }
+    let mut mot = Columns::new([("time", (0..total).map(|f| trial.frame_time_s(f)).collect())]);
+    for (k, name) in names.iter().enumerate() {
+        let (j, a) = (k / 3, k % 3);
+        mot.push(
+            format!("{name}{}", side.osim_suffix()),
+            angles.iter().map(|x| x[j][a]).collect(),
+        );
     }
-    let mut table = Table::new(format!("{stem} genu kinematics"), labels_mot, columns)?;
-    table.set_in_degrees(true);
-    write_sto(dir.join(format!("{stem}_kinematics.mot")), &table)?;
+    let mot_path = dir.join(format!("{stem}_kinematics.mot"));
+    mot.write_sto(
+        &mot_path,
+        &format!("{stem} genu kinematics"),
+        Time::First,
+        Some(true),
+    )?;
 
     // Segment poses (SCS origin and quaternion, lab frame) and per-marker residuals.
-    let mut w = create(&dir.join(format!("{stem}_segments.csv")))?;
+    let mut w = output::create(&dir.join(format!("{stem}_segments.csv")))?;
     writeln!(w, "time_s,segment,x_m,y_m,z_m,qw,qx,qy,qz")?;
     for (f, frame) in k.frames.iter().enumerate() {
         for (s, name) in ["pelvis", "thigh", "shank", "foot"].iter().enumerate() {
@@ -229,7 +228,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         }
     }
     w.flush()?;
-    let mut w = create(&dir.join(format!("{stem}_marker_residuals.csv")))?;
+    let mut w = output::create(&dir.join(format!("{stem}_marker_residuals.csv")))?;
     writeln!(
         w,
         "time_s,{}",
@@ -249,14 +248,16 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     let foot: Vec<&str> = foot.iter().map(String::as_str).collect();
     let stance = detect_stance(&trial, &foot, DEFAULT_COP_THRESHOLD_N);
     let finite: Vec<f64> = rms.iter().copied().filter(|x| x.is_finite()).collect();
-    let mut summary = serde_json::json!({
-        "frames": total,
-        "frames_solved": k.frames_solved(),
-        "max_constraint_residual": k.max_constraint_residual(),
-        "marker_rms_mm_mean": finite.iter().sum::<f64>() / finite.len().max(1) as f64 * 1e3,
-        "stance_start_s": stance.map(|s| s.start_s),
-        "stance_end_s": stance.map(|s| s.end_s),
-    });
+    let mut summary = KinematicsSummary {
+        frames: total,
+        frames_solved: k.frames_solved(),
+        goniometer_r: None,
+        marker_rms_mm_mean: finite.iter().sum::<f64>() / finite.len().max(1) as f64 * 1e3,
+        max_constraint_residual: k.max_constraint_residual(),
+        peak_flexion_error_deg: None,
+        stance_end_s: stance.map(|s| s.end_s),
+        stance_start_s: stance.map(|s| s.start_s),
+    };
     if let Some(path) = &args.implant_forces {
         let implant =
             read_implant_csv(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -279,17 +280,17 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
             bail!("{}: no rows at the trial's frame times", path.display());
         }
         let peak = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
-        summary["goniometer_r"] = serde_json::json!(pearson(&ours, &gon));
-        summary["peak_flexion_error_deg"] = serde_json::json!(peak(&ours) - peak(&gon));
+        summary.goniometer_r = Some(pearson(&ours, &gon));
+        summary.peak_flexion_error_deg = Some(peak(&ours) - peak(&gon));
     }
     if args.json {
-        println!("{summary}");
+        println!("{}", serde_json::to_string(&summary)?);
     } else {
         eprintln!(
             "genu: wrote {} and the .mot, segment poses and marker residuals",
             csv_path.display()
         );
-        eprintln!("{summary:#}");
+        eprintln!("{}", serde_json::to_string_pretty(&summary)?);
     }
     Ok(())
 }

@@ -25,11 +25,49 @@ use genu_host::msk::forces::contact::{self, ForcesRun};
 use genu_host::msk::leg::Leg;
 use genu_host::msk::model::KneeModel;
 use genu_host::msk::static_opt::StaticOptConfig;
+use serde::Serialize;
+
+use crate::output;
 
 /// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
 const JW_MASS_KG: f64 = 66.7;
 /// Standard gravity (m/s²).
 const G_M_PER_S2: f64 = 9.81;
+
+/// The `--json` summary of `genu reduce` (keys in alphabetical order).
+#[derive(Debug, Clone, Serialize)]
+struct ReduceJson {
+    activation_max: f64,
+    body_weight_n: f64,
+    flexion_max_deg: f64,
+    full_model_frames_solved: Option<usize>,
+    full_model_stance_frames: Option<usize>,
+    groups: Vec<GroupJson>,
+    prior: &'static str,
+    prior_frames: Option<usize>,
+    samples: usize,
+    weighting: &'static str,
+}
+
+/// One group in `--json`: its members, strength, the fit of its line of action and of its
+/// prior (keys in alphabetical order).
+#[derive(Debug, Clone, Serialize)]
+struct GroupJson {
+    direction_max_deg: f64,
+    direction_rms_deg: f64,
+    f_max_n: f64,
+    full_model_mean_force_n: Option<f64>,
+    member_weights: Vec<f64>,
+    members: Vec<String>,
+    moment_arm_max_mm: f64,
+    moment_arm_rms_mm: f64,
+    name: String,
+    point_max_mm: f64,
+    point_rms_mm: f64,
+    prior_n: [f64; genu_core::reduced::PRIOR_TERMS],
+    prior_r_squared: Option<f64>,
+    prior_rms_n: Option<f64>,
+}
 
 /// The arguments of `genu reduce`.
 #[derive(Debug, clap::Args)]
@@ -183,43 +221,42 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         genu_host::device::config::write(&args.out.with_extension("toml"), &config, Some(&names))?;
     }
     if args.json {
-        let groups: Vec<serde_json::Value> = reduction
+        let groups = reduction
             .groups
             .iter()
             .enumerate()
             .map(|(j, g)| {
                 let fit = prior.as_ref().and_then(|p| p.groups.get(j));
-                serde_json::json!({
-                    "name": g.name,
-                    "members": g.members,
-                    "member_weights": g.weights,
-                    "f_max_n": g.f_max_n,
-                    "point_rms_mm": g.point_rms_m * 1e3,
-                    "point_max_mm": g.point_max_m * 1e3,
-                    "direction_rms_deg": g.direction_rms_deg,
-                    "direction_max_deg": g.direction_max_deg,
-                    "moment_arm_rms_mm": g.moment_arm_rms_m * 1e3,
-                    "moment_arm_max_mm": g.moment_arm_max_m * 1e3,
-                    "prior_n": g.group.prior_n,
-                    "prior_rms_n": fit.map(|f| f.rms_n),
-                    "prior_r_squared": fit.map(|f| f.r_squared),
-                    "full_model_mean_force_n": fit.map(|f| f.mean_n),
-                })
+                GroupJson {
+                    direction_max_deg: g.direction_max_deg,
+                    direction_rms_deg: g.direction_rms_deg,
+                    f_max_n: g.f_max_n,
+                    full_model_mean_force_n: fit.map(|f| f.mean_n),
+                    member_weights: g.weights.clone(),
+                    members: g.members.clone(),
+                    moment_arm_max_mm: g.moment_arm_max_m * 1e3,
+                    moment_arm_rms_mm: g.moment_arm_rms_m * 1e3,
+                    name: g.name.clone(),
+                    point_max_mm: g.point_max_m * 1e3,
+                    point_rms_mm: g.point_rms_m * 1e3,
+                    prior_n: g.group.prior_n.map(f64::from),
+                    prior_r_squared: fit.map(|f| f.r_squared),
+                    prior_rms_n: fit.map(|f| f.rms_n),
+                }
             })
             .collect();
-        let summary = serde_json::json!({
-            "body_weight_n": body_weight_n,
-            "flexion_max_deg": reduce::FLEXION_MAX_DEG,
-            "samples": reduce::SAMPLES,
-            "weighting": weighting.label(),
-            "full_model_frames_solved": full_frames.map(|f| f.0),
-            "full_model_stance_frames": full_frames.map(|f| f.1),
-            "prior": args.prior.terms().label(),
-            "prior_frames": prior.as_ref().map(|p| p.frames),
-            "activation_max": reduction.activation_max,
-            "groups": groups,
-        });
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        output::print_json(&ReduceJson {
+            activation_max: reduction.activation_max,
+            body_weight_n: f64::from(body_weight_n),
+            flexion_max_deg: reduce::FLEXION_MAX_DEG,
+            full_model_frames_solved: full_frames.map(|f| f.0),
+            full_model_stance_frames: full_frames.map(|f| f.1),
+            groups,
+            prior: args.prior.terms().label(),
+            prior_frames: prior.as_ref().map(|p| p.frames),
+            samples: reduce::SAMPLES,
+            weighting: weighting.label(),
+        })?;
     } else {
         println!(
             "reduced model of {} on {} ({} groups, 0–{}° in {} samples)",

@@ -2,20 +2,26 @@
 //! `--trajectory`) against the instrumented implant's measured forces over stance: RMSE (N, BW),
 //! R², peak errors per compartment (`genu_host::msk::validate`), the model-to-model peak
 //! differences, a PNG and an SVG plot per model, and every output as CSV and `.sto`. `--json`
-//! prints one object per knee model (keys fixed by issue 5).
+//! prints one object per knee model (stable keys).
 
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use genu_host::io::implant::{body_weight_n, read_implant_csv};
-use genu_host::io::sto::{Table, write_sto};
 use genu_host::msk::gait::StanceCurve;
-use genu_host::msk::validate::{COMPARTMENTS, CompartmentAgreement, compartments, implant_curves};
+use genu_host::msk::validate::{
+    Agreement, COMPARTMENTS, CompartmentAgreement, compartments, implant_curves,
+};
 use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
+use serde::Serialize;
 
-use crate::forces::{DEFAULT_TRIAL, ModelArgs, contact_summary, run_pipeline, write_forces};
+use crate::forces::{
+    CompartmentPeaks, ContactSummary, DEFAULT_TRIAL, ModelArgs, run_pipeline, write_forces,
+};
 use crate::kinematics::KneeChoice;
+use crate::output::{self, Columns, Time};
 
 /// The implant forces of the default trial (in the data directory).
 pub const DEFAULT_IMPLANT: &str = "gc4-jw/jw_ngait_og3_knee_forces.csv";
@@ -42,17 +48,68 @@ pub struct ValidateArgs {
     json: bool,
 }
 
-fn agreement_json(a: &genu_host::msk::validate::Agreement) -> serde_json::Value {
-    serde_json::json!({
-        "rmse_n": a.rmse_n,
-        "rmse_bw": a.rmse_bw,
-        "r2": a.r2,
-        "determination": a.determination,
-        "pk1_error_pct": a.pk1_error_pct,
-        "pk2_error_pct": a.pk2_error_pct,
-        "pk1_error_n": a.pk1_error_n,
-        "pk2_error_n": a.pk2_error_n,
-    })
+/// The agreement of one compartment, as `--json` writes it (keys in alphabetical order).
+#[derive(Debug, Clone, Copy, Serialize)]
+struct AgreementJson {
+    determination: f64,
+    pk1_error_n: f64,
+    pk1_error_pct: f64,
+    pk2_error_n: f64,
+    pk2_error_pct: f64,
+    r2: f64,
+    rmse_bw: f64,
+    rmse_n: f64,
+}
+
+impl From<&Agreement> for AgreementJson {
+    fn from(a: &Agreement) -> Self {
+        Self {
+            determination: a.determination,
+            pk1_error_n: a.pk1_error_n,
+            pk1_error_pct: a.pk1_error_pct,
+            pk2_error_n: a.pk2_error_n,
+            pk2_error_pct: a.pk2_error_pct,
+            r2: a.r2,
+            rmse_bw: a.rmse_bw,
+            rmse_n: a.rmse_n,
+        }
+    }
+}
+
+/// One knee model in `--json`: its agreement per compartment (`null` when the stance did not
+/// solve) and its run's frames, residual and peaks.
+#[derive(Debug, Clone, Serialize)]
+struct ModelJson {
+    frames: usize,
+    frames_solved: usize,
+    lateral: Option<AgreementJson>,
+    max_equilibrium_residual: f64,
+    medial: Option<AgreementJson>,
+    peaks: Option<CompartmentPeaks>,
+    total: Option<AgreementJson>,
+}
+
+impl ModelJson {
+    fn new(c: &ContactSummary, a: Option<&CompartmentAgreement>) -> Self {
+        Self {
+            frames: c.frames,
+            frames_solved: c.frames_solved,
+            lateral: a.map(|a| (&a.lateral).into()),
+            max_equilibrium_residual: c.max_equilibrium_residual,
+            medial: a.map(|a| (&a.medial).into()),
+            peaks: a.and(c.peaks),
+            total: a.map(|a| (&a.total).into()),
+        }
+    }
+}
+
+/// An entry of the `--json` object: a knee model, or `model_differences`.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+enum Entry {
+    Model(Box<ModelJson>),
+    /// `<model>_minus_<first>` → `<compartment>_pk{1,2}_bw` → difference (BW).
+    Differences(BTreeMap<String, BTreeMap<String, f64>>),
 }
 
 /// The 0–100 % grid of a stance curve.
@@ -95,39 +152,23 @@ fn write_curves(
     mass_kg: f64,
 ) -> Result<[PathBuf; 2]> {
     let bw = body_weight_n(mass_kg);
-    let mut labels = vec!["stance_pct".to_owned()];
-    let mut columns = vec![percent()];
+    let mut table = Columns::new([("stance_pct", percent())]);
     for (i, name) in COMPARTMENTS.iter().enumerate() {
         for (kind, c) in [("predicted", &predicted[i]), ("measured", &measured[i])] {
-            labels.push(format!("{name}_{kind}_n"));
-            columns.push(c.values.clone());
-            labels.push(format!("{name}_{kind}_bw"));
-            columns.push(c.values.iter().map(|v| v / bw).collect());
+            table.push(format!("{name}_{kind}_n"), c.values.clone());
+            table.push(
+                format!("{name}_{kind}_bw"),
+                c.values.iter().map(|v| v / bw).collect(),
+            );
         }
     }
     let csv = dir.join(format!("{stem}_stance.csv"));
-    let mut w = std::io::BufWriter::new(
-        std::fs::File::create(&csv).with_context(|| format!("cannot create {}", csv.display()))?,
-    );
-    writeln!(w, "{}", labels.join(","))?;
-    for k in 0..columns[0].len() {
-        let cells: Vec<String> = columns.iter().map(|c| format!("{:.6}", c[k])).collect();
-        writeln!(w, "{}", cells.join(","))?;
-    }
-    w.flush()
-        .with_context(|| format!("cannot write {}", csv.display()))?;
+    table.write_csv(&csv, None)?;
     let duration = predicted[0].duration_s;
-    let mut sto_labels = vec!["time".to_owned()];
-    sto_labels.extend(labels.iter().cloned());
-    let mut sto_columns = vec![columns[0].iter().map(|p| p / 100.0 * duration).collect()];
-    sto_columns.extend(columns);
+    let time: Vec<f64> = percent().iter().map(|p| p / 100.0 * duration).collect();
     let sto = dir.join(format!("{stem}_stance.sto"));
-    let table = Table::new(
-        format!("{stem} contact forces over stance (genu validate)"),
-        sto_labels,
-        sto_columns,
-    )?;
-    write_sto(&sto, &table).with_context(|| format!("cannot write {}", sto.display()))?;
+    let title = format!("{stem} contact forces over stance (genu validate)");
+    table.write_sto(&sto, &title, Time::Given(&time), None)?;
     Ok([csv, sto])
 }
 
@@ -154,14 +195,11 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     }
     let mass_kg = args.model.mass_kg;
     let osim = args.model.osim()?;
-    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from("."));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let stem = trial
-        .file_stem()
-        .map_or("trial".into(), |s| s.to_string_lossy().into_owned());
+    let dir = output::out_dir(args.out.as_deref())?;
+    let stem = output::stem(&trial);
     let bw = body_weight_n(mass_kg);
 
-    let mut summary = serde_json::Map::new();
+    let mut summary: BTreeMap<String, Entry> = BTreeMap::new();
     let mut peaks: Vec<(&'static str, [genu_host::msk::gait::Peaks; 3])> = Vec::new();
     let mut table_rows = Vec::new();
     let mut written = Vec::new();
@@ -178,7 +216,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         .with_context(|| format!("{}: implant over stance", implant_path.display()))?;
         let model_stem = format!("{stem}_{name}");
         written.extend(write_forces(&dir, &model_stem, &forces, mass_kg)?);
-        let c = contact_summary(&forces, mass_kg);
+        let c = ContactSummary::of(&forces, mass_kg);
         // Failed frames are never filled in: without solved frames over the whole stance there
         // is no curve to compare, and the model is reported without an agreement.
         let predicted = match forces.contact.stance_curves(stance) {
@@ -191,13 +229,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
                 );
                 summary.insert(
                     name.to_owned(),
-                    serde_json::json!({
-                        "medial": null, "lateral": null, "total": null,
-                        "frames": c["frames"],
-                        "frames_solved": c["frames_solved"],
-                        "max_equilibrium_residual": c["max_equilibrium_residual"],
-                        "peaks": null,
-                    }),
+                    Entry::Model(Box::new(ModelJson::new(&c, None))),
                 );
                 continue;
             }
@@ -223,15 +255,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         }
         summary.insert(
             name.to_owned(),
-            serde_json::json!({
-                "medial": agreement_json(&a.medial),
-                "lateral": agreement_json(&a.lateral),
-                "total": agreement_json(&a.total),
-                "frames": c["frames"],
-                "frames_solved": c["frames_solved"],
-                "max_equilibrium_residual": c["max_equilibrium_residual"],
-                "peaks": c["peaks"],
-            }),
+            Entry::Model(Box::new(ModelJson::new(&c, Some(&a)))),
         );
         for (compartment, x) in COMPARTMENTS.iter().zip([a.medial, a.lateral, a.total]) {
             table_rows.push((name, *compartment, x));
@@ -240,33 +264,25 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     }
     // Model-to-model peak differences (BW), every pair against the first model.
     if let Some((first, base)) = peaks.first().copied() {
-        let mut diffs = serde_json::Map::new();
+        let mut diffs = BTreeMap::new();
         for (name, p) in &peaks[1..] {
-            let mut o = serde_json::Map::new();
+            let mut o = BTreeMap::new();
             for (i, compartment) in COMPARTMENTS.iter().enumerate() {
                 o.insert(
                     format!("{compartment}_pk1_bw"),
-                    ((p[i].pk1 - base[i].pk1) / bw).into(),
+                    (p[i].pk1 - base[i].pk1) / bw,
                 );
                 o.insert(
                     format!("{compartment}_pk2_bw"),
-                    ((p[i].pk2 - base[i].pk2) / bw).into(),
+                    (p[i].pk2 - base[i].pk2) / bw,
                 );
             }
-            diffs.insert(
-                format!("{name}_minus_{first}"),
-                serde_json::Value::Object(o),
-            );
+            diffs.insert(format!("{name}_minus_{first}"), o);
         }
-        summary.insert(
-            "model_differences".to_owned(),
-            serde_json::Value::Object(diffs),
-        );
+        summary.insert("model_differences".to_owned(), Entry::Differences(diffs));
     }
     let csv = dir.join(format!("{stem}_validation.csv"));
-    let mut w = std::io::BufWriter::new(
-        std::fs::File::create(&csv).with_context(|| format!("cannot create {}", csv.display()))?,
-    );
+    let mut w = output::create(&csv)?;
     writeln!(
         w,
         "model,compartment,rmse_n,rmse_bw,r2,determination,pk1_error_pct,pk2_error_pct,pk1_error_n,pk2_error_n"
@@ -290,26 +306,22 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     written.push(csv);
 
     if args.json {
+        return output::print_json(&summary);
+    }
+    println!(
+        "{}: {} kg ({bw:.1} N); RMSE and peak errors over stance against {}",
+        trial.display(),
+        mass_kg,
+        implant_path.display()
+    );
+    for (model, compartment, x) in &table_rows {
         println!(
-            "{}",
-            serde_json::to_string_pretty(&serde_json::Value::Object(summary))?
+            "{model:>14} {compartment:>7}: RMSE {:6.1} N = {:.3} BW, R² {:.3}, pk1 {:+6.1} %, pk2 {:+6.1} %",
+            x.rmse_n, x.rmse_bw, x.r2, x.pk1_error_pct, x.pk2_error_pct
         );
-    } else {
-        println!(
-            "{}: {} kg ({bw:.1} N); RMSE and peak errors over stance against {}",
-            trial.display(),
-            mass_kg,
-            implant_path.display()
-        );
-        for (model, compartment, x) in &table_rows {
-            println!(
-                "{model:>14} {compartment:>7}: RMSE {:6.1} N = {:.3} BW, R² {:.3}, pk1 {:+6.1} %, pk2 {:+6.1} %",
-                x.rmse_n, x.rmse_bw, x.r2, x.pk1_error_pct, x.pk2_error_pct
-            );
-        }
-        for p in &written {
-            println!("-> {}", p.display());
-        }
+    }
+    for p in &written {
+        println!("-> {}", p.display());
     }
     Ok(())
 }

@@ -1,0 +1,36 @@
+//! `genu compare`: two conditions of one knee, posture by posture
+//! ([`genu_host::contact_points::compare`]).
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use genu_host::contact_points::compare;
+
+use crate::output;
+
+/// The arguments of `genu compare`.
+#[derive(Debug, clap::Args)]
+pub struct CompareArgs {
+    /// Condition A (e.g. without the orthosis).
+    a: PathBuf,
+    /// Condition B (e.g. with the orthosis).
+    b: PathBuf,
+    /// Also write the table as CSV.
+    #[arg(long, value_name = "CSV")]
+    out: Option<PathBuf>,
+}
+
+/// Runs `genu compare`.
+pub fn run(args: &CompareArgs) -> Result<()> {
+    let comparison = compare::compare_files(&args.a, &args.b).context("cannot compare")?;
+    print!("{comparison}");
+    if let Some(out) = &args.out {
+        let mut w = output::create(out)?;
+        comparison
+            .write_csv(&mut w)
+            .and_then(|()| w.flush())
+            .with_context(|| format!("cannot write {}", out.display()))?;
+    }
+    Ok(())
+}

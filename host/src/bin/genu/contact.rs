@@ -1,0 +1,126 @@
+//! `genu contact`: the medial and lateral contact points of posed femur and tibia surfaces,
+//! frame by frame ([`genu_host::contact_points::contact`]), into a CSV and optionally a plot.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use genu_host::contact_points::contact::{self, ContactConfig, ContactModel, table};
+use genu_host::contact_points::pose;
+use genu_host::io::mesh::LengthUnit;
+use genu_host::io::stl;
+use genu_host::plot;
+
+use crate::output;
+
+/// The arguments of `genu contact`.
+#[derive(Debug, clap::Args)]
+pub struct ContactArgs {
+    /// Femur (or femoral component) surface, STL in metres, in its own frame.
+    #[arg(long, value_name = "STL")]
+    femur: PathBuf,
+    /// Tibia (or tibial insert) surface, STL in metres, in its own frame.
+    #[arg(long, value_name = "STL")]
+    tibia: PathBuf,
+    /// Poses: Grand Challenge fluoroscopy .sto, OpenSim coordinates .sto/.mot (with
+    /// --joint-model) or a genu pose CSV.
+    #[arg(long, value_name = "FILE")]
+    poses: PathBuf,
+    /// The .osim model whose knee joint turns OpenSim coordinates into poses.
+    #[arg(long, value_name = "OSIM")]
+    joint_model: Option<PathBuf>,
+    /// The contact CSV to write (one row per frame, mm).
+    #[arg(long, value_name = "CSV")]
+    out: PathBuf,
+    /// contact.toml with the method's choices (default: the documented defaults).
+    #[arg(long, value_name = "TOML")]
+    config: Option<PathBuf>,
+    /// Print one JSON object per compartment (stable keys) instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Also draw the contact paths on the plateau outline (.png or .svg).
+    #[arg(long, value_name = "PNG|SVG")]
+    plot: Option<PathBuf>,
+}
+
+/// Runs `genu contact`: every pose, a progress bar while it runs; failed frames are reported
+/// and left out, and make the run fail.
+pub fn run(args: &ContactArgs) -> Result<()> {
+    let config = match &args.config {
+        Some(path) => ContactConfig::read(path)?,
+        None => ContactConfig::default(),
+    };
+    let read_mesh = |path: &Path| {
+        stl::read_mesh(path, LengthUnit::Metre)
+            .with_context(|| format!("cannot read {}", path.display()))
+    };
+    let femur = read_mesh(&args.femur)?;
+    let tibia = read_mesh(&args.tibia)?;
+    let poses = pose::read_poses(&args.poses, args.joint_model.as_deref())
+        .with_context(|| format!("cannot read poses from {}", args.poses.display()))?;
+    // Everything in genu's frames (X anterior, Y proximal, Z lateral) from here on.
+    let (femur, tibia, poses) = contact::in_genu_frames(&femur, &tibia, &poses);
+    let model = ContactModel::new(&femur, &tibia, &config).with_context(|| {
+        format!(
+            "femur {}, tibia {}",
+            args.femur.display(),
+            args.tibia.display()
+        )
+    })?;
+
+    let total = poses.frames.len();
+    let bar = output::progress_bar(total as u64, "contact {bar:40} {pos}/{len} frames {eta}");
+    let mut frames = Vec::with_capacity(total);
+    let mut failed = 0usize;
+    for (i, p) in poses.frames.iter().enumerate() {
+        match model.frame(p) {
+            Ok(f) => frames.push(f),
+            Err(err) => {
+                failed += 1;
+                bar.suspend(|| {
+                    eprintln!(
+                        "genu: pose {} of {total} (label {:?}) skipped: {err}",
+                        i + 1,
+                        p.label
+                    );
+                });
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    table::write_csv_file(&args.out, &frames)?;
+    if let Some(path) = &args.plot {
+        let outline = plot::plateau_outline(&tibia, &nalgebra::Isometry3::identity());
+        let title = format!(
+            "{} on {}",
+            output::file_name(&args.poses),
+            output::file_name(&args.tibia)
+        );
+        plot::contact_paths(&frames, &outline, &title, path)
+            .with_context(|| format!("cannot draw {}", path.display()))?;
+    }
+    if let Some(summary) = table::summarise(&frames) {
+        if args.json {
+            output::print_json(&summary)?;
+        } else {
+            println!("{} frames -> {}", frames.len(), args.out.display());
+            for (name, s) in [("medial", summary.medial), ("lateral", summary.lateral)] {
+                println!(
+                    "{name:<8} min distance {:.2}..{:.2} mm, z {:.1}..{:.1} mm, AP excursion {:.1} mm",
+                    s.min_distance_mm_min,
+                    s.min_distance_mm_max,
+                    s.z_mm_min,
+                    s.z_mm_max,
+                    s.ap_excursion_mm
+                );
+            }
+        }
+    }
+    anyhow::ensure!(
+        failed == 0,
+        "{failed} of {total} frames failed and were left out of {}",
+        args.out.display()
+    );
+    Ok(())
+}
