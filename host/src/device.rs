@@ -3,6 +3,7 @@
 
 pub mod bench_qp;
 pub mod config;
+#[cfg(feature = "serial")]
 pub mod demo;
 pub mod fault_injector;
 pub mod link;

@@ -52,6 +52,7 @@ pub mod device;
 pub mod filter;
 pub mod io;
 pub mod msk;
+#[cfg(feature = "plot")]
 pub mod plot;
 mod side;
 mod test_rng;

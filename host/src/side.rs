@@ -5,7 +5,8 @@
 /// genu's frames keep Z to the subject's right (X anterior, Y proximal or up), so lateral is
 /// +Z for a right leg and −Z for a left one: a left leg's points are the mirror image of a
 /// right leg's through the sagittal plane (`z → −z`, [`Side::lateral_z`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Side {
     /// Right leg.
     Right,

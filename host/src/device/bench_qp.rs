@@ -60,6 +60,12 @@ pub enum BenchError {
     /// Fewer than two passes (the first is not timed).
     #[error("repetitions must be at least 2 (the first pass is not timed), got {0}")]
     Repetitions(usize),
+    /// The stream file could not be read.
+    #[error(transparent)]
+    Stream(#[from] crate::device::stream::StreamError),
+    /// The configuration file could not be read.
+    #[error(transparent)]
+    ConfigFile(#[from] crate::device::config::DeviceConfigError),
 }
 
 /// The stream's QP sequence.
@@ -268,12 +274,15 @@ pub fn run(
 }
 
 /// Reads the stream and the configuration and runs the comparison.
+///
+/// # Errors
+/// [`BenchError`]: the files' own errors, or the run's.
 pub fn run_files(
     input: &Path,
     config: &Path,
     repetitions: usize,
     progress: impl FnMut(&str),
-) -> anyhow::Result<(Summary, Notes, Sequence)> {
+) -> Result<(Summary, Notes, Sequence), BenchError> {
     let stream = crate::device::stream::read(input)?;
     let config = crate::device::config::read::<DEFAULT_GROUPS>(config)?;
     let seq = sequence(&config, &stream)?;

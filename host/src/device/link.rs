@@ -2,11 +2,12 @@
 //! drives it.
 //!
 //! # Tour
-//! - [`device`]: the firmware side. [`PortLink`] turns a serial port (a real one, or one end of
-//!   a `serialport::TTYPort::pair()` pseudo-terminal) into the `embedded-io` link the
-//!   [`genu_firmware_sim::Firmware`] loop reads; [`HostClock`] is its clock; [`spawn_device`]
-//!   runs the loop in a thread, in real time or as fast as the samples come;
-//!   [`run_stdio_device`] runs it on this process's stdin/stdout ([`StdioLink`]).
+//! - [`device`]: the firmware side: [`HostClock`] is the loop's clock, in real time or as fast
+//!   as the samples come; [`run_stdio_device`] runs the [`genu_firmware_sim::Firmware`] loop on
+//!   this process's stdin/stdout ([`StdioLink`]).
+//! - `port` (the `serial` feature): `PortLink` turns a serial port (a real one, or one end of
+//!   an `open_pty` pseudo-terminal) into the loop's `embedded-io` link, and `spawn_device` runs
+//!   the loop on it in a thread.
 //! - [`process`]: a device that is another process on stdin/stdout (`stdio:COMMAND`: a host
 //!   loop run by `genu device`, or the Cortex-M4F firmware under QEMU).
 //! - [`session`]: the host side. [`Session`] writes frames (each led by a `0x00`, so that a
@@ -19,15 +20,17 @@
 //! The link itself is genu_core::wire's: COBS(postcard ‖ CRC-32) ‖ 0x00.
 
 pub mod device;
+#[cfg(feature = "serial")]
+pub mod port;
 pub mod process;
 pub mod replay;
 pub mod session;
 
-pub use device::{
-    DeviceHandle, DeviceOptions, HostClock, PortLink, StdioLink, run_stdio_device, spawn_device,
-};
+pub use device::{DeviceOptions, HostClock, StdioLink, run_stdio_device};
+#[cfg(feature = "serial")]
+pub use port::{DeviceHandle, PortLink, open_pty, spawn_device};
 pub use process::{DeviceProcess, ProcessInput, STDIO_PREFIX};
-pub use session::{FrameSink, Session, StreamOptions, StreamRecord, TimedSample, open_pty};
+pub use session::{FrameSink, Session, StreamOptions, StreamRecord, TimedSample};
 
 use std::path::PathBuf;
 
@@ -37,6 +40,7 @@ use genu_core::wire::FaultCode;
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     /// A serial port could not be opened.
+    #[cfg(feature = "serial")]
     #[error("{}: cannot open the serial port: {source}", path.display())]
     Open {
         /// The port.
@@ -45,6 +49,7 @@ pub enum LinkError {
         source: serialport::Error,
     },
     /// A pseudo-terminal pair could not be made.
+    #[cfg(feature = "serial")]
     #[error("cannot create a pseudo-terminal pair: {0}")]
     Pty(serialport::Error),
     /// Reading or writing the port failed.

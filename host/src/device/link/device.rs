@@ -1,59 +1,14 @@
-//! The firmware side of a host link: [`PortLink`], [`HostClock`] and [`spawn_device`] (a
-//! serial port or pty, in a thread), [`StdioLink`] and [`run_stdio_device`] (this process's
-//! stdin/stdout).
+//! The firmware side of a host link: [`HostClock`], [`DeviceOptions`], and [`StdioLink`] with
+//! [`run_stdio_device`] (the loop on this process's stdin/stdout). The loop on a serial port
+//! or a pty is `super::port`'s.
 
 use std::collections::VecDeque;
 use std::io::{self, Read as _, Write as _};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, mpsc};
-use std::thread::{self, JoinHandle};
+use std::sync::mpsc;
+use std::thread;
 use std::time::{Duration, Instant};
 
 use genu_firmware_sim::{Clock, Counters, Firmware, LoopConfig, LoopConfigError, Model};
-use serialport::SerialPort;
-
-/// A serial port as the firmware's `embedded-io` link. `read_ready` asks the port how many bytes
-/// are waiting, so the loop never blocks on a read.
-#[derive(Debug)]
-pub struct PortLink<P> {
-    port: P,
-}
-
-impl<P: SerialPort> PortLink<P> {
-    /// Wraps `port`.
-    pub fn new(port: P) -> Self {
-        Self { port }
-    }
-}
-
-impl<P> embedded_io::ErrorType for PortLink<P> {
-    type Error = io::Error;
-}
-
-impl<P: SerialPort> embedded_io::Read for PortLink<P> {
-    fn read(&mut self, buf: &mut [u8]) -> Result<usize, io::Error> {
-        match self.port.read(buf) {
-            Err(e) if e.kind() == io::ErrorKind::TimedOut => Ok(0),
-            other => other,
-        }
-    }
-}
-
-impl<P: SerialPort> embedded_io::ReadReady for PortLink<P> {
-    fn read_ready(&mut self) -> Result<bool, io::Error> {
-        Ok(self.port.bytes_to_read().map_err(io::Error::from)? > 0)
-    }
-}
-
-impl<P: SerialPort> embedded_io::Write for PortLink<P> {
-    fn write(&mut self, buf: &[u8]) -> Result<usize, io::Error> {
-        self.port.write(buf)
-    }
-
-    fn flush(&mut self) -> Result<(), io::Error> {
-        self.port.flush()
-    }
-}
 
 /// Cycles per microsecond of [`HostClock::cycles`]: it counts nanoseconds.
 pub const HOST_CYCLES_PER_US: u32 = 1000;
@@ -122,47 +77,6 @@ impl DeviceOptions {
             realtime: false,
         }
     }
-}
-
-/// A firmware loop running in a thread; [`stop`](Self::stop) ends it and returns its counters.
-#[derive(Debug)]
-pub struct DeviceHandle {
-    stop: Arc<AtomicBool>,
-    thread: JoinHandle<Counters>,
-}
-
-impl DeviceHandle {
-    /// Stops the loop and returns its final counters (`None` if the thread panicked).
-    pub fn stop(self) -> Option<Counters> {
-        self.stop.store(true, Ordering::Relaxed);
-        self.thread.join().ok()
-    }
-}
-
-/// Runs the firmware loop for model `M` on `port` in a new thread.
-///
-/// # Errors
-/// The loop configuration's range error.
-pub fn spawn_device<M, P>(port: P, options: DeviceOptions) -> Result<DeviceHandle, LoopConfigError>
-where
-    M: Model + Send + 'static,
-    P: SerialPort + 'static,
-{
-    let clock = if options.realtime {
-        HostClock::real()
-    } else {
-        HostClock::simulated()
-    };
-    let firmware: Firmware<PortLink<P>, HostClock, M> =
-        Firmware::new(PortLink::new(port), clock, options.loop_config)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = Arc::clone(&stop);
-    let thread = thread::spawn(move || {
-        run(firmware, options.realtime, |_: &mut PortLink<P>| {
-            flag.load(Ordering::Relaxed)
-        })
-    });
-    Ok(DeviceHandle { stop, thread })
 }
 
 /// The firmware's link on this process's stdin and stdout: a thread reads stdin (which blocks)
@@ -278,7 +192,7 @@ pub fn run_stdio_device<M: Model>(options: DeviceOptions) -> Result<Counters, Lo
 
 /// The loop of a host device: poll, and tick on the real clock or once per queued sample in
 /// simulated time, until `done` says the link is finished (and the queue is empty).
-fn run<L, M>(
+pub(super) fn run<L, M>(
     mut fw: Firmware<L, HostClock, M>,
     realtime: bool,
     mut done: impl FnMut(&mut L) -> bool,

@@ -13,18 +13,9 @@ use genu_core::wire::{
     self, CONFIG_CHUNK_LEN, CRC, EstimateReport, MAX_FRAME_LEN, Message, MessageAccumulator,
     PROTOCOL_VERSION, WireError,
 };
-use serialport::TTYPort;
 
 use super::LinkError;
 use crate::device::fault_injector::FaultInjector;
-
-/// The two ends of a new pseudo-terminal: `(host, device)`.
-///
-/// # Errors
-/// [`LinkError::Pty`].
-pub fn open_pty() -> Result<(TTYPort, TTYPort), LinkError> {
-    TTYPort::pair().map_err(LinkError::Pty)
-}
 
 /// Where a session writes its frames. `finish` pushes out anything held back (a
 /// [`FaultInjector`]'s delayed frame) at the end of a stream.
@@ -37,8 +28,6 @@ pub trait FrameSink: Write {
         self.flush()
     }
 }
-
-impl FrameSink for TTYPort {}
 
 impl<W: Write> FrameSink for FaultInjector<W> {
     fn finish(&mut self) -> io::Result<()> {
