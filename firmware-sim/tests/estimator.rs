@@ -1,6 +1,6 @@
 //! The loop with genu-core's estimator over an in-memory link: configuration upload and
 //! refusal, bit-identity with the estimator run directly, non-finite samples.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![cfg(test)]
 
 use genu_core::config::{CONFIG_FORMAT_VERSION, DeviceConfig};
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator, Sample};

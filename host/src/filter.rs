@@ -266,7 +266,6 @@ fn check_len(x: &[f64], needed: usize, what: &'static str) -> Result<usize, Filt
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
 

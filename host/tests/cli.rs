@@ -1,5 +1,5 @@
 //! The `genu` binary as a user runs it: exit codes, the stable JSON keys, and errors that name the file.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![cfg(test)]
 
 mod common;
 use common::{fails, genu, json, ok};

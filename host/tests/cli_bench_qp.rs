@@ -1,6 +1,6 @@
 //! `genu bench-qp` as a user runs it: the exact JSON keys on a gait-like stream, and errors
 //! that name the file.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![cfg(test)]
 
 mod common;
 use common::genu;

@@ -1,7 +1,7 @@
 //! `genu contact`, `genu fit` and `genu compare` as a user runs them, on the DM fluoroscopic cycle:
 //! the CSV header, the stable JSON keys and their values, the trajectory file, and errors that
 //! name the frame or the file.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![cfg(test)]
 
 use std::path::{Path, PathBuf};
 use std::process::Output;

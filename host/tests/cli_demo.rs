@@ -1,10 +1,6 @@
 //! `genu demo`: the device in the loop on the fixtures, through the CLI.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::float_cmp,
-    missing_docs
-)]
+#![cfg(test)]
+#![allow(clippy::float_cmp)]
 
 mod common;
 use common::genu;

@@ -1,8 +1,8 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! `genu forces` on JW og3 (skipped without the data): the knee-loads CSV and .sto, the JSON
 //! summary, and a stream that `genu_host::device::stream` reads back and that equals the committed
 //! fixture `fixtures/jw-og3-stream.csv` row for row (same pipeline, same bits); a file that is
 //! not a C3D is a clear error.
+#![cfg(test)]
 
 mod common;
 use common::{fails, genu, json};

@@ -1,6 +1,6 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! `genu kinematics`: the exact CSV header and JSON keys of issue 4 on JW og3 (skipped without
 //! the data), and a clear error for a file that is not a C3D.
+#![cfg(test)]
 
 mod common;
 use common::{fails, genu, json};

@@ -1,6 +1,6 @@
 //! `genu stream --port pty` and `--port stdio:COMMAND`: the firmware loop on a pseudo-terminal
 //! and as a child process on stdin/stdout, driven by the CLI.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![cfg(test)]
 
 mod common;
 use common::genu;

@@ -1,7 +1,7 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! `genu validate` on JW og3 against its implant (skipped without the data): the JSON object
 //! per knee model with the keys, the model differences, plots and tables; a given trial
 //! without `--implant-forces` is a clear error.
+#![cfg(test)]
 
 mod common;
 use common::{genu, json};

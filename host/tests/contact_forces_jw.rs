@@ -1,8 +1,8 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The static optimisation of `genu forces` on JW's `jw_ngait_og3.c3d` (right leg), for the LCP
 //! and SPP knees: every stance frame solves with the equilibrium to 1e-6 N, no negative muscle
 //! or normal contact force, and the agreement with the instrumented implant (which judges the
 //! model: nothing is tuned to it) meets the targets. Skipped without the data.
+#![cfg(test)]
 
 use genu_core::contact::LCP;
 use genu_host::Side;

@@ -1,7 +1,7 @@
 //! Device in the loop over a pseudo-terminal: the firmware loop with genu-core's estimator runs
 //! in a thread on one end of a pty, the host streams a gait-like signal through a fault
 //! injector (1 % of frames dropped, bit-flipped, truncated, duplicated or delayed) on the other.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![cfg(test)]
 
 use std::time::Duration;
 

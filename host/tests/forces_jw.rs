@@ -1,9 +1,9 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The inverse-dynamics half of `genu forces` on JW's `jw_ngait_og3.c3d` (right leg, LCP knee):
 //! every frame computed, stance on plate 2, and the knee load checked against physics it must
 //! obey — the knee force in stance carries the ground reaction (within the shank and foot's
 //! weight and inertial load), the external flexion and adduction moments of level gait, and the
 //! stream round trip. Skipped without the data; run in release.
+#![cfg(test)]
 
 use genu_core::contact::LCP;
 use genu_host::msk::forces::{InverseDynamicsOptions, run_trial};

@@ -1,4 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Peer comparison (issue 5): subject01 walk1's right knee flexion and hip moments by genu's
 //! inverse dynamics against OpenSim's (`opensim_reference_subject01_walk1_id.sto`), in N·m/kg.
 //!
@@ -21,6 +20,7 @@
 //!    from which path (b) built the segments), the coordinates come from the relative
 //!    orientation of the joint frames, and the knee includes the work of the knee force along
 //!    the spline-driven tibial translation.
+#![cfg(test)]
 
 use std::path::PathBuf;
 

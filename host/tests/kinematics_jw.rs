@@ -1,8 +1,8 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Path (a) end to end on JW's `jw_ngait_og3.c3d`, right leg, contact-point (LCP) knee: every
 //! frame solved with constraint residual ≤ 1e-9, marker RMS per segment reported (≤ 10 mm
 //! expected), knee flexion against the implant's goniometer (`GON`): r ≥ 0.95 and the peak swing
 //! flexion within ±8° (skipped without the data). Run in release: `cargo test --release`.
+#![cfg(test)]
 
 use genu_core::contact::LCP;
 use genu_host::Side;

@@ -1,4 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Path (b) end to end: an OpenSim model and its marker set → reference pose → multibody model →
 //! multibody kinematic optimisation of a whole trial (skipped without the data).
 //!
@@ -20,6 +19,7 @@
 //!   `R = R_shankᵀ R_foot`: a universal joint is `R = R_a(θ_a) R_s(θ_s)` with the subtalar axis
 //!   `s` fixed in the foot, so `R s = R_a(θ_a) s` and `θ_a` is the angle about `a` from `s` to
 //!   `R s`; positive in dorsiflexion, as in OpenSim.
+#![cfg(test)]
 
 use std::path::PathBuf;
 

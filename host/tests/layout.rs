@@ -19,7 +19,7 @@
 //!
 //! The checker itself is tested on small sources first, so that a rule it cannot see broken
 //! does not pass for kept.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![cfg(test)]
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

@@ -1,9 +1,9 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The reduced model fitted from gait2392 on JW (`fixtures/jw-og3-device-config.bin`) on JW og3's
 //! stream (`fixtures/jw-og3-stream.csv`): the core estimator agrees with clarabel on every
 //! sample and never reaches its iteration caps. That the committed configuration is what
 //! `genu reduce` makes from the data today (force pooling needs the full model's static
 //! optimisation) is checked in `reduced_vs_full.rs`, which runs it anyway.
+#![cfg(test)]
 
 use std::path::PathBuf;
 

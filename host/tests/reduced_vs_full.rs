@@ -1,4 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The device's reduced model against the full gait2392 model on JW og3 stance (LCP knee), and
 //! both against the instrumented implant (which judges, nothing is tuned to it).
 //!
@@ -29,6 +28,7 @@
 //!
 //! It also checks that the committed `fixtures/jw-og3-device-config.bin` is what `genu reduce`
 //! makes today (variant E's fit). Skipped without the data.
+#![cfg(test)]
 
 use genu_core::contact::LCP;
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
@@ -48,7 +48,6 @@ type Series = Vec<(f64, f64, f64)>;
 /// The reduced model over the run's stance stream with the device estimator (f32), and each
 /// group's mean force over stance (N).
 fn device(run: &TrialRun, reduction: &Reduction, bw_n: f64) -> (Series, Vec<f64>) {
-    #[allow(clippy::cast_possible_truncation)]
     let config = reduction
         .config::<DEFAULT_GROUPS>(&LCP, bw_n as f32)
         .unwrap();
@@ -96,7 +95,6 @@ fn full_group_means(reduction: &Reduction, full: &ContactForces) -> Vec<f64> {
 /// Variant C: the same QPs with the full SO's objective (1 per N² on group forces, the knee
 /// normal weight per N² on the contacts), clarabel in f64.
 fn full_objective(run: &TrialRun, reduction: &Reduction, bw_n: f64) -> Series {
-    #[allow(clippy::cast_possible_truncation)]
     let config = reduction
         .config::<DEFAULT_GROUPS>(&LCP, bw_n as f32)
         .unwrap();
@@ -128,7 +126,6 @@ fn full_group_forces(
     full: &ContactForces,
     bw_n: f64,
 ) -> Series {
-    #[allow(clippy::cast_possible_truncation)]
     let config = reduction
         .config::<DEFAULT_GROUPS>(&LCP, bw_n as f32)
         .unwrap();
@@ -272,7 +269,6 @@ fn reduced_against_full_and_implant_on_jw_og3() {
         );
     }
     // The device's body weight, as `genu reduce` computes it.
-    #[allow(clippy::cast_possible_truncation)]
     let bw_device = (66.7f64 * 9.81) as f32;
     let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
     let with_prior = |terms: PriorTerms, fit_on: &dyn Fn(usize) -> bool| {

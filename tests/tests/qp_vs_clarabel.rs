@@ -14,13 +14,9 @@
 //! tolerances assume. With forces in newtons the solver's absolute tolerances (1e-5) would sit
 //! below the f32 spacing of a 4 kN value (2.4e-4 N), and the force columns of A would be ~700×
 //! smaller than the activation columns.
+#![cfg(test)]
 // Index loops mirror the matrix formulas (H[i][j], A[k][i]) more plainly than zipped iterators.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::needless_range_loop,
-    missing_docs
-)]
+#![allow(clippy::needless_range_loop)]
 
 use genu_core::qp::{Problem, Settings, Solution, Solver, Status};
 use genu_host::device::qp_reference::{ReferenceSolver, solve_reference};

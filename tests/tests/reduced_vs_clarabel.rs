@@ -13,7 +13,7 @@
 //! issue's; f64 within 1e-6 relative to the larger of the force and the body weight (a floor
 //! for forces near zero). clarabel solves exactly the data the f32 solver saw (the f32 problem
 //! widened), so the comparison measures the solvers, not the rounding of the data.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![cfg(test)]
 
 use genu_core::contact::{LCP, Site};
 use genu_core::qp::{Problem, Settings, Solver, Status};
@@ -86,7 +86,6 @@ fn draws() -> impl Strategy<Value = Draw> {
         )
 }
 
-#[allow(clippy::cast_possible_truncation)]
 fn narrow(v: f64) -> f32 {
     v as f32
 }

@@ -6,7 +6,7 @@
 //! wall time. Time is simulated: one 1 ms tick per sample, and the solve cost is the CPU time
 //! the solving thread spent (`CLOCK_THREAD_CPUTIME_ID`, in ns), which a shared machine's
 //! preemption does not inflate; a deadline miss is a solve that cost more than the 1 ms tick.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![cfg(test)]
 
 use std::time::Instant;
 

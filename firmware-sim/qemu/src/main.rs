@@ -399,7 +399,6 @@ fn main() -> ! {
     report("instructions_per_systick_q16", q16);
     report("samples_solved", c.samples_solved);
     report("estimates_sent", c.estimates_sent);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let mean = (tick_sum as f32 / ticks.max(1) as f32) as u32;
     report("tick_instructions_mean", mean);
     report("tick_instructions_worst", sat(tick_max));

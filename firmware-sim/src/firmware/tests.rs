@@ -1,5 +1,4 @@
 //! The loop over an in-memory link and a simulated clock, with a small exact model.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::vec::Vec;
 

@@ -191,7 +191,6 @@ fn path_toml(p: &PointPath) -> PathToml {
     }
 }
 
-#[allow(clippy::cast_possible_truncation)] // the device's precision; checked exact by callers
 fn narrow(v: f64) -> f32 {
     v as f32
 }
@@ -412,7 +411,7 @@ pub fn write<const K: usize>(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+    #![allow(clippy::float_cmp)]
     use super::*;
     use genu_core::estimator::DEFAULT_GROUPS;
     use genu_core::reduced::stand_in;

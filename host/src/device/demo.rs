@@ -393,7 +393,7 @@ pub fn plot_title(inputs: &DemoInputs) -> String {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+    #![allow(clippy::float_cmp)]
     use super::*;
     use genu_core::wire::EstimateReport;
 

@@ -241,7 +241,6 @@ impl<W: Write> Write for FaultInjector<W> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
 

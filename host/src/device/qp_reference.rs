@@ -374,7 +374,6 @@ fn map_status(status: SolverStatus) -> Status {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
 

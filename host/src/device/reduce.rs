@@ -448,7 +448,6 @@ fn fit_cubic(theta: &[f64], values: &[f64]) -> Option<[f64; 4]> {
     c.iter().all(|v| v.is_finite()).then_some(c)
 }
 
-#[allow(clippy::cast_possible_truncation)] // the device's precision
 fn cubic(c: [f64; 4]) -> Cubic {
     Cubic::new(c[0] as f32, c[1] as f32, c[2] as f32, c[3] as f32)
 }
@@ -466,7 +465,6 @@ fn fit_path(theta: &[f64], values: &[Vector3<f64>]) -> Option<PointPath> {
 }
 
 /// `PointPath` evaluated in `f32` (as the device does), widened.
-#[allow(clippy::cast_possible_truncation)]
 pub fn eval_path(p: &PointPath, flexion_rad: f64) -> Vector3<f64> {
     Vector3::from(p.sample(flexion_rad as f32).position_m.map(f64::from))
 }
@@ -553,7 +551,6 @@ pub fn reduce(
         let points: Vec<Vector3<f64>> = samples.iter().map(|s| s.point_m).collect();
         let dirs: Vec<Vector3<f64>> = samples.iter().map(|s| s.direction).collect();
         let group = MuscleGroup {
-            #[allow(clippy::cast_possible_truncation)]
             f_max_n: members
                 .iter()
                 .map(|(u, _)| u.max_isometric_force_n)
@@ -616,7 +613,6 @@ impl Reduction {
                 found: self.groups.len(),
                 expected: K,
             })?;
-        #[allow(clippy::cast_possible_truncation)] // the device's precision
         Ok(ReducedModel {
             groups,
             body_weight_n,
@@ -688,7 +684,6 @@ impl Reduction {
                 )));
             }
             for (k, &i) in idx.iter().enumerate() {
-                #[allow(clippy::cast_possible_truncation)] // the device's precision
                 {
                     g.group.prior_n[i] = x[k] as f32;
                 }

@@ -153,7 +153,6 @@ pub fn parse(text: &str, path: &Path) -> Result<Vec<StreamSample>, StreamError> 
             });
         }
         last_time = time_s;
-        #[allow(clippy::cast_possible_truncation)] // the device's precision
         let f = |i: usize| values[i] as f32;
         rows.push(StreamSample {
             time_s,
@@ -185,7 +184,6 @@ pub fn read(path: &Path) -> Result<Vec<StreamSample>, StreamError> {
 /// recorded data) at `rate_hz`, for a subject of `body_weight_n`, timed from 0 s: the stream the
 /// demo, the benchmarks and the tests run when no recording is given.
 pub fn synthetic_gait(n: u32, rate_hz: u32, body_weight_n: f32) -> Vec<StreamSample> {
-    #[allow(clippy::cast_precision_loss)] // sample rates are far below 2²⁴
     let rate = rate_hz as f32;
     (0..n)
         .map(|i| StreamSample {
@@ -203,7 +201,6 @@ pub fn from_inverse_dynamics(
     dynamics: &KneeInverseDynamics,
     stance_only: bool,
 ) -> Vec<StreamSample> {
-    #[allow(clippy::cast_possible_truncation)] // the device's precision
     let f32s = |v: Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
     dynamics
         .frames
@@ -211,7 +208,6 @@ pub fn from_inverse_dynamics(
         .filter(|f| !stance_only || f.in_stance)
         .map(|f| StreamSample {
             time_s: f.time_s,
-            #[allow(clippy::cast_possible_truncation)]
             sample: Sample {
                 flexion_rad: f.flexion_rad as f32,
                 force_n: f32s(f.loads.force_tibia_n),
@@ -251,7 +247,7 @@ pub fn write(path: &Path, rows: &[StreamSample], comment: &[&str]) -> Result<(),
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+    #![allow(clippy::float_cmp)]
     use super::*;
 
     fn row(t: f64, flexion: f32) -> StreamSample {

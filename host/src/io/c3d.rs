@@ -651,7 +651,7 @@ fn first_frame(header: &Header, params: &Parameters) -> usize {
 #[cfg(test)]
 mod tests {
     // Exact float comparisons below check that values were left untouched.
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+    #![allow(clippy::float_cmp)]
     use super::*;
     use crate::data_or_skip;
 

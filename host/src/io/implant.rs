@@ -282,7 +282,6 @@ pub fn parse_implant_csv(bytes: &[u8], source: &Path) -> Result<ImplantForces, I
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
     const FILE: &str = "gc4-jw/jw_ngait_og3_knee_forces.csv";

@@ -445,7 +445,7 @@ struct EdgeUse {
 #[cfg(test)]
 mod tests {
     // Exact float comparisons: the cube's coordinates are small integers.
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+    #![allow(clippy::float_cmp)]
     use super::*;
 
     /// Unit cube, 12 outward triangles.

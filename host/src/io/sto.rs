@@ -530,7 +530,6 @@ pub(crate) fn text_lines(bytes: &[u8]) -> impl Iterator<Item = (usize, Option<&s
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use proptest::prelude::*;
 

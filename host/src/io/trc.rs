@@ -556,7 +556,6 @@ fn write_body(out: &mut impl Write, t: &MarkerTable) -> io::Result<()> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use proptest::prelude::*;
 

@@ -81,7 +81,6 @@ pub fn leg_angles(model: &Model, q: &DVector<f64>) -> Result<LegAngles, ModelErr
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::model::KneeModel;

@@ -208,7 +208,6 @@ fn pseudo_inverse(k: &DMatrix<f64>) -> Result<DMatrix<f64>, MskError> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use std::f64::consts::PI;
 

@@ -85,7 +85,6 @@ fn reciprocal_basis(q: &Q) -> Result<[Vector3<f64>; 3], MskError> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::test_support::Rng;

@@ -325,7 +325,6 @@ pub fn reference_from_markers(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::mko::tests::{hinge_motion, markers_of, synthetic_motion};

@@ -215,7 +215,6 @@ impl StanceCurve {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use std::f64::consts::PI;
 
@@ -280,7 +279,6 @@ mod tests {
 
 #[cfg(test)]
 mod jw {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::data_or_skip;

@@ -202,7 +202,6 @@ fn check_same_len(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::segment::Q;

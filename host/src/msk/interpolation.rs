@@ -114,7 +114,6 @@ pub fn natural_direction_from_scs(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::test_support::{Rng, assert_close};

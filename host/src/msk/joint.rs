@@ -408,7 +408,6 @@ pub fn sphere_on_plane(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::test_support::Rng;

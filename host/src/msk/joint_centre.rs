@@ -608,7 +608,6 @@ pub fn knee_centre_from_epicondyles(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::test_support::Rng;

@@ -160,7 +160,6 @@ impl Leg {
             Side::Right => *trajectory,
             Side::Left => trajectory.mirrored(),
         };
-        #[allow(clippy::cast_possible_truncation)] // the device's precision
         let c = trajectory
             .evaluate(flexion_rad as f32)
             .map_err(LegError::Trajectory)?;

@@ -166,7 +166,6 @@ pub fn retain_markers(reference: &mut ReferencePose, keep: impl Fn(&str) -> bool
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use crate::Side;
     use crate::io::osim::markers::read_marker_set;

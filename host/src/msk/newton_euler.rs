@@ -187,7 +187,6 @@ pub fn knee_loads(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 

@@ -404,7 +404,6 @@ fn angle(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::test_support::{Rng, assert_close, fd_jacobian};

@@ -257,7 +257,6 @@ pub fn composite(parts: &[InertialParameters]) -> Result<InertialParameters, Msk
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
 

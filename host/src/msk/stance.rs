@@ -104,7 +104,6 @@ pub fn detect_stance(trial: &Trial, foot_markers: &[&str], threshold_n: f64) -> 
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::io::trial::DEFAULT_COP_THRESHOLD_N;

@@ -1,8 +1,6 @@
 //! Test helpers: a seeded random generator of segments and rigid motions, a relative matrix
 //! comparison, and central-difference Jacobians.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use nalgebra::{
     Dim, Isometry3, Matrix, SMatrix, SVector, Storage, Translation3, UnitQuaternion, Vector3,
 };

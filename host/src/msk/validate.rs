@@ -133,7 +133,6 @@ pub fn implant_curves(
     start_s: f64,
     end_s: f64,
 ) -> Result<[StanceCurve; 3], GaitError> {
-    #[allow(clippy::cast_precision_loss)] // frame numbers are small
     let time_s: Vec<f64> = implant
         .nearest_frames(rate_hz)
         .iter()
@@ -162,7 +161,6 @@ pub fn compartments(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
 

@@ -1,7 +1,7 @@
 //! What the CLI tests share: the `genu` binary as a user runs it, and runs that must succeed
 //! (their stderr shown if not) or fail cleanly.
 // Each test crate uses its own subset.
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+#![allow(dead_code)]
 
 use std::process::{Command, Output};
 

@@ -161,7 +161,6 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
     let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
     let model = genu_host::io::osim::read(&model_path)?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
-    #[allow(clippy::cast_possible_truncation)] // the device's precision
     let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
     let needs_full = args.weighting == Pooling::Force || args.prior != Prior::None;
     let (leg, weighting, full) = if needs_full {

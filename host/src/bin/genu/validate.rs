@@ -114,11 +114,9 @@ enum Entry {
 
 /// The 0–100 % grid of a stance curve.
 fn percent() -> Vec<f64> {
-    #[allow(clippy::cast_precision_loss)] // 0..=100
-    let grid = (0..genu_host::msk::gait::STANCE_POINTS)
+    (0..genu_host::msk::gait::STANCE_POINTS)
         .map(|i| i as f64)
-        .collect();
-    grid
+        .collect()
 }
 
 /// One model's plot: predicted (solid) and measured (dashed) medial, lateral and total in BW

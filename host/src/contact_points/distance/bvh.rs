@@ -414,7 +414,6 @@ impl MeshDistance for Bvh {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
     /// Walks the tree: every triangle in exactly one leaf, every box containing its subtree's

@@ -182,7 +182,7 @@ fn closest_on_segment(p: [f64; 3], corners: [[f64; 3]; 3], k: usize) -> ([f64; 3
 #[cfg(test)]
 mod tests {
     // Exact comparisons where a corner is returned as it is.
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+    #![allow(clippy::float_cmp)]
     use super::*;
 
     /// SplitMix64: a tiny deterministic generator, so failures reproduce.

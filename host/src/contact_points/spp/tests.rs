@@ -1,5 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use super::*;
 use crate::contact_points::trajectory::FitError;
 use genu_core::contact::Site;

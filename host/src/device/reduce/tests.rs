@@ -1,5 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use genu_core::contact::LCP;
 use genu_core::estimator::DEFAULT_GROUPS as K;
 use genu_core::reduced::stand_in;

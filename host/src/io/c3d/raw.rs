@@ -439,7 +439,6 @@ pub(crate) fn header_events(bytes: &[u8], header: &Header) -> Vec<(String, f64)>
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
     #[test]

@@ -167,7 +167,6 @@ pub fn mesh_from_soup(corners_m: &[[f64; 3]], tolerance_m: f64) -> Result<TriMes
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use proptest::prelude::*;
 

@@ -365,7 +365,6 @@ fn parse_force(ctx: Ctx<'_>, el: &Element) -> Result<ExternalForce, OsimError> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
 

@@ -235,7 +235,6 @@ pub(crate) fn rows_to_matrix(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
     #[test]

@@ -319,12 +319,7 @@ impl Spline {
 #[cfg(test)]
 mod tests {
     // Exact comparisons where values pass through unchanged; knots are gait2392's own values.
-    #![allow(
-        clippy::unwrap_used,
-        clippy::expect_used,
-        clippy::float_cmp,
-        clippy::approx_constant
-    )]
+    #![allow(clippy::float_cmp, clippy::approx_constant)]
     use super::*;
 
     /// gait2392 knee_r translation1 (tibia x as a function of knee angle).

@@ -237,7 +237,7 @@ pub fn coordinate_values(
 #[cfg(test)]
 mod tests {
     // gait2392's spline knots happen to be close to π fractions.
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::approx_constant)]
+    #![allow(clippy::approx_constant)]
 
     use nalgebra::Isometry3;
 

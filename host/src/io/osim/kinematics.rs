@@ -263,7 +263,6 @@ pub fn default_pose(model: &Model) -> Result<BodyPoses, KinematicsError> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use crate::data_or_skip;
     use crate::io::osim::read;

@@ -163,7 +163,7 @@ fn parse_marker(ctx: Ctx<'_>, el: &Element) -> Result<Marker, OsimError> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+    #![allow(clippy::float_cmp)]
     use super::*;
     use crate::data_or_skip;
 

@@ -1,11 +1,6 @@
 // Exact float comparisons check that values come through parsing unchanged; literals are
 // the files' own values (some happen to be close to π fractions).
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::float_cmp,
-    clippy::approx_constant
-)]
+#![allow(clippy::float_cmp, clippy::approx_constant)]
 //! Model reader tests: the three real models (skipped without the data) and small synthetic
 //! documents for the cases those files do not contain.
 

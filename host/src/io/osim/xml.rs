@@ -215,7 +215,6 @@ pub(crate) fn parse(text: &str) -> Result<Element, XmlError> {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
     #[test]

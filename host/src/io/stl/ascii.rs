@@ -189,12 +189,7 @@ fn facet(
 #[cfg(test)]
 mod tests {
     // Exact comparisons where values pass through unchanged; knots are gait2392's own values.
-    #![allow(
-        clippy::unwrap_used,
-        clippy::expect_used,
-        clippy::float_cmp,
-        clippy::approx_constant
-    )]
+    #![allow(clippy::float_cmp, clippy::approx_constant)]
     use super::*;
 
     const ONE: &str = "solid tri one\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   \

@@ -1,11 +1,6 @@
 // Exact float comparisons check that values come through parsing unchanged; literals are
 // the files' own values (some happen to be close to π fractions).
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::float_cmp,
-    clippy::approx_constant
-)]
+#![allow(clippy::float_cmp, clippy::approx_constant)]
 //! STL reader tests: synthetic files written in a tempdir, and the real meshes of the shared data
 //! (skipped when the data is absent).
 
@@ -470,7 +465,6 @@ fn read_validated_names_the_file_of_an_unusable_mesh() {
 }
 
 mod mutations {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use proptest::prelude::*;
 

@@ -276,7 +276,6 @@ fn to_lab(axes: [[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
     /// JW plate 2: x 0…600, y 0…400 mm, surface at z = −6 mm; plate x = −Y, y = −X, z = −Z.

@@ -1,4 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Path (b) on gait2392 and DM (skipped without the data) and on modified copies of them.
 
 use super::*;

@@ -1,5 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use super::*;
 use crate::msk::test_support::{Rng, synthetic_reference};
 use genu_core::contact::LCP;

@@ -1,5 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use nalgebra::{Rotation3, Vector3};
 
 use super::*;

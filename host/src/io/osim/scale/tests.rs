@@ -1,4 +1,4 @@
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+#![allow(clippy::float_cmp)]
 //! Scaling gait2392 to subject01 (skipped without the data), and small synthetic cases.
 
 use super::*;
