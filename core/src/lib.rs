@@ -5,18 +5,25 @@
 //! depend on this crate, never the reverse.
 //!
 //! # Tour
-//! The layers arrive with the issues that need them: contact-point trajectories (`contact`), the
-//! reduced knee model and its real-time QP (`qp`), the wire protocol (`wire`) and the device
-//! configuration format (`config`). Until then this crate only pins the build: it must compile for
-//! `thumbv7em-none-eabihf` with no `std` feature, which CI checks on its own because workspace
-//! feature unification would hide a `std` leak.
-//! - [`wire`]: the host ⇄ device protocol (frames, stream accumulator, configuration upload).
+//! From the solver up to the estimator the device runs:
+//! - [`qp`]: the real-time QP solver (dense, fixed sizes, dual active set on a least-distance
+//!   problem, warm starts, a [`qp::Status`] on every outcome), generic over `f32` and `f64`.
+//! - [`contact`]: contact-point trajectories, cubics of flexion ([`contact::Trajectory`]), and
+//!   their byte record; the generic LCP trajectory ([`contact::LCP`]).
 //! - [`reduced`]: the reduced knee model (K muscle groups, two contact forces, three balance
-//!   equations) and the QP it builds per sample; a literature stand-in model.
-//! - [`estimator`]: sample in, estimate out: validation, clamping, warm/cold starts, held
-//!   estimates on failure ([`estimator::DefaultEstimator`]).
+//!   equations), its input [`reduced::Sample`] and the QP it builds per sample; a literature
+//!   stand-in model.
+//! - [`wire`]: the host ⇄ device protocol: [`wire::Message`] (a `Sample` carries a
+//!   [`reduced::Sample`], an `Estimate` a [`wire::EstimateReport`]), frames, the stream
+//!   accumulator, the configuration upload.
 //! - [`config`]: the versioned, CRC-protected device configuration (trajectory, model, limits)
 //!   and its validation.
+//! - [`estimator`]: sample in, estimate out: validation, clamping, warm/cold starts, held
+//!   estimates on failure ([`estimator::DefaultEstimator`]); [`estimator::Estimate::report`]
+//!   is what the device sends.
+//!
+//! It must compile for `thumbv7em-none-eabihf` with no `std` feature, which CI checks on its
+//! own because workspace feature unification would hide a `std` leak.
 //!
 //! # Conventions
 //! - SI units, with the unit in every name (`flexion_rad`, `force_n`, `cop_m`).

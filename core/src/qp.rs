@@ -18,16 +18,13 @@
 //!    `min ½‖u‖²` s.t. `U_c u ≤ b_c − a_c·x0` with `x = R⁻¹u + x0`; a bound on `x_i` has
 //!    `U_c` = row i of R⁻¹, so bounds cost no storage (module `ldp`). A diagonal H (the
 //!    reduced knee model's) skips the factorisation: R⁻¹ = diag(1/√h_ii), the same values the
-//!    general path computes (on the og3 stream under QEMU it cut the mean step from ≈ 26 200 to
-//!    ≈ 17 200 Cortex-M4 instructions). Square roots are the FPU's on hard-float Arm
-//!    ([`sqrtf`]).
+//!    general path computes. Square roots are the FPU's on hard-float Arm ([`sqrtf`]).
 //! 2. **Start**: the working set W holds every equality, plus the given warm set; all
 //!    multipliers start at zero, which is dual feasible. With a diagonal H the warm bounds go
 //!    into the factor first: distinct bounds are orthogonal in the transformed space, so their
 //!    block of the LDLᵀ factor is diagonal (no solve), and only the rows are factorised
-//!    against them (a dependent equality then sends the solve to its cold attempt). On the
-//!    og3 stream under QEMU this cut the mean step from ≈ 16 200 to ≈ 13 800 instructions.
-//!    The factor keeps that diagonal block's length, and its solves, appends and downdates
+//!    against them (a dependent equality then sends the solve to its cold attempt). The factor
+//!    keeps that diagonal block's length, and its solves, appends and downdates
 //!    skip the block's zero rows.
 //! 3. **Iterate** on the dual, `min ½ yᵀ G y + dᵀ y` over W with `G = U_W U_Wᵀ`:
 //!    - solve `G_WW y* = −d_W` with the LDLᵀ factor of `G_WW`;

@@ -1,5 +1,13 @@
-//! Contact points: from posed bone or implant surfaces to the medial and lateral tibiofemoral
-//! contact points and their trajectories of flexion.
+//! Contact points, the second wing: from registered bone or implant surfaces to the contact-point
+//! trajectories the musculoskeletal model and the device use. [`pose`] reads posture sequences
+//! (fluoroscopy `.sto`, OpenSim coordinates through an `.osim` joint, genu's pose CSV) and the
+//! knee's angles; [`anatomy`] fits the femur and tibia anatomical frames; [`distance`] gives
+//! closest points and signed distances to a mesh (a BVH checked against brute force);
+//! [`contact`] turns each posture into the medial and lateral contact points (weighted centre
+//! of proximity) and minimum distances; [`trajectory`] fits them as cubics of flexion and writes
+//! the versioned `trajectory.toml`; [`spp`] is the Feikes 2003 sphere-on-plane mechanism as a
+//! generic trajectory; [`compare`] sets two conditions of one knee side by side. Its outputs are
+//! `genu_core::contact::Trajectory` values and contact tables.
 
 pub mod anatomy;
 pub mod compare;

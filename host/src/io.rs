@@ -1,5 +1,12 @@
-//! Files: the readers and writers of what genu reads (C3D, TRC, STO/MOT, the implant CSV, STL,
-//! OpenSim models), genu's own trial and mesh types, and where the real data is found.
+//! Files, the first wing: what comes in from the lab and goes out to OpenSim. [`c3d`] reads
+//! motion capture into genu's own [`trial::Trial`] (markers, analog channels, force plates and
+//! their ground reaction as [`trial::Wrench`]es, filtered like the markers); [`trc`] and
+//! [`sto`] read and write OpenSim's marker and table files; [`implant`] reads the instrumented
+//! implant's load cells; [`stl`] reads surfaces into [`mesh::TriMesh`]; [`osim`] reads OpenSim
+//! models (bodies, joints and their CustomJoint kinematics, muscles, marker sets, external
+//! loads, scaling); [`inspect`] summarises any of these files; [`data`] finds the real data
+//! recorded by others (`GENU_DATA`). Every reader has its own error that names the file and,
+//! where there is one, the line. Nothing here knows about contact points, muscles or devices.
 
 pub mod c3d;
 pub mod data;

@@ -1,5 +1,11 @@
-//! The musculoskeletal model in natural coordinates (Dumas & Chèze 2007): the per-segment
-//! foundation that joints, multibody kinematics optimisation and inverse dynamics build on.
+//! The musculoskeletal model, the third wing: a lower limb in natural coordinates (Dumas & Chèze
+//! 2007) driven by the trial's markers and force plates, with the knee on a contact-point
+//! trajectory, to the medial and lateral knee contact forces and their agreement with the
+//! implant. The model itself is in the modules below; [`muscle`] puts gait2392's
+//! musculotendon units on its segments and [`leg`] on a subject; [`stance`] finds a leg's
+//! stance and plate; [`forces`] runs the trial's inverse dynamics and the static optimisation
+//! ([`static_opt`]) of every stance frame; [`gait`] and [`validate`] turn forces into curves
+//! over stance and compare them with the implant's.
 //!
 //! # Tour
 //! - [`segment`]: a segment's natural coordinates [`Q`], its [`SegmentParameters`] (length and
@@ -30,10 +36,20 @@
 //!   the contact points iterated on flexion).
 //! - [`angles`]: hip, knee and ankle angles (Z-X-Y) of a solved configuration.
 //! - [`from_markers`]: path (a), a leg's reference pose from a movement trial's markers alone.
-//! - [`reference`]: a leg's segments and markers in one reference configuration, the common
+//! - [`reference`](mod@reference): a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set;
 //!   [`marker_placement`]: its markers moved to a static trial (OpenSim's MarkerPlacer).
+//! - [`muscle`]: gait2392's musculotendon units on the segments (lengths, generalised lever
+//!   arms); [`leg`]: the units of one leg on a subject, posed at a knee flexion.
+//! - [`stance`]: the stance phase and force plate of a leg, from the centre of pressure and the
+//!   foot markers.
+//! - [`forces`]: a trial's knee loads (kinematics, consistent derivatives, the stance plate's
+//!   ground reaction, Newton–Euler up to the knee) and contact forces (the static optimisation
+//!   of every stance frame with the gait2392 muscles; [`static_opt`]: per frame, with Lagrange
+//!   multipliers, clarabel).
+//! - [`gait`]: curves over 0–100 % stance, pk1/pk2 and impulses; [`validate`]: RMSE (N, BW), R²
+//!   and peak errors between a predicted and a measured curve.
 //!
 //! Methods work on one segment; the free functions of the same name work on a whole model.
 //!

@@ -1,4 +1,6 @@
-//! Figures as PNG or SVG files, drawn with `plotters` and a vendored font.
+//! Figures, the last wing (feature `plot`): PNG or SVG files of what the other wings compute,
+//! drawn with `plotters` and a vendored font. It draws contact paths and force curves; it
+//! computes nothing of its own.
 //!
 //! # Tour
 //! - [`contact_paths`] / [`contact_paths_with`]: the medial and lateral tibial contact-point

@@ -7,7 +7,7 @@
 //!   [`genu_core::contact`]), with per-coordinate RMS and largest residuals, R² and the fitted
 //!   flexion range; the result holds the `f64` coefficients and the device's `f32`
 //!   [`Trajectory`], checked by [`Trajectory::validate`].
-//! - [`file`]: `trajectory.toml` (format `genu-trajectory`, version 1) written from a fit and read
+//! - [`file`](mod@file): `trajectory.toml` (format `genu-trajectory`, version 1) written from a fit and read
 //!   back, with the host's own `f64` evaluation for checking the device's.
 //!
 //! # Conventions

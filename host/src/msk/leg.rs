@@ -66,7 +66,7 @@ pub enum LegError {
 pub struct Leg {
     /// The units.
     pub muscles: MuscleSet,
-    /// The units that could not be built (left out of `muscles`; [`reduce`] refuses a leg with
+    /// The units that could not be built (left out of `muscles`; the device's reduction refuses a leg with
     /// any, the static optimisation goes on without them).
     pub skipped: Vec<MuscleError>,
     /// Segment parameters (pelvis, thigh, shank, foot).

@@ -1,6 +1,5 @@
-//! A `Sample` and an `Estimate` frame byte for byte, as genu wrote them before the wire
-//! messages carried `reduced::Sample` and the firmware's estimate whole (issue 13): the layout
-//! must not change when the types that carry it do.
+//! A `Sample` and an `Estimate` frame byte for byte, as genu wrote them when the messages still
+//! listed their fields one by one: the layout must not change when the types that carry it do.
 //!
 //! The bytes were printed by `wire::encode` (and `postcard::to_slice` for the payloads) of
 //! the messages below on main at 69e045e, in a scratch test; they are not recomputed here.
