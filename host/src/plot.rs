@@ -109,6 +109,14 @@ enum Format {
     Svg,
 }
 
+/// Checks that `path` names a format genu draws (`.png` or `.svg`), before anything is drawn.
+///
+/// # Errors
+/// [`PlotError::Extension`].
+pub fn check_format(path: &Path) -> Result<(), PlotError> {
+    format_of(path).map(drop)
+}
+
 fn format_of(path: &Path) -> Result<Format, PlotError> {
     let ext = path
         .extension()
@@ -149,6 +157,9 @@ fn render(figure: &impl Figure, out: &Path, size: (u32, u32)) -> Result<(), Plot
         path: out.to_path_buf(),
         message,
     };
+    // The backends report a file they cannot create in Debug form: try it first, for an
+    // error in words.
+    std::fs::File::create(out).map_err(|e| failed(format!("cannot create the file: {e}")))?;
     match format {
         Format::Png => {
             let root = BitMapBackend::new(out, size).into_drawing_area();

@@ -1,13 +1,12 @@
 //! `genu compare`: two conditions of one knee, posture by posture
 //! ([`genu_host::contact_points::compare`]).
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use genu_host::contact_points::compare;
 
-use crate::output;
+use crate::output::Outputs;
 
 /// The arguments of `genu compare`.
 #[derive(Debug, clap::Args)]
@@ -23,14 +22,14 @@ pub struct CompareArgs {
 
 /// Runs `genu compare`.
 pub fn run(args: &CompareArgs) -> Result<()> {
+    let mut outputs = Outputs::new([&args.a, &args.b]);
+    if let Some(out) = &args.out {
+        outputs.file(out)?;
+    }
     let comparison = compare::compare_files(&args.a, &args.b).context("cannot compare")?;
     print!("{comparison}");
     if let Some(out) = &args.out {
-        let mut w = output::create(out)?;
-        comparison
-            .write_csv(&mut w)
-            .and_then(|()| w.flush())
-            .with_context(|| format!("cannot write {}", out.display()))?;
+        outputs.write(out, |w| comparison.write_csv(w))?;
     }
-    Ok(())
+    outputs.commit()
 }

@@ -10,7 +10,8 @@ use genu_host::io::mesh::LengthUnit;
 use genu_host::io::stl;
 use genu_host::plot;
 
-use crate::output;
+use crate::exit::{Exit, WithExit, fail};
+use crate::output::{self, Outputs};
 
 /// The arguments of `genu contact`.
 #[derive(Debug, clap::Args)]
@@ -45,6 +46,14 @@ pub struct ContactArgs {
 /// Runs `genu contact`: every pose, a progress bar while it runs; failed frames are reported
 /// and left out, and make the run fail.
 pub fn run(args: &ContactArgs) -> Result<()> {
+    let mut outputs = Outputs::new([&args.femur, &args.tibia, &args.poses]);
+    outputs.input(args.joint_model.as_deref().unwrap_or(&args.poses));
+    outputs.input(args.config.as_deref().unwrap_or(&args.poses));
+    outputs.file(&args.out)?;
+    if let Some(path) = &args.plot {
+        plot::check_format(path).exit(Exit::Usage)?;
+        outputs.file(path)?;
+    }
     let config = match &args.config {
         Some(path) => ContactConfig::read(path)?,
         None => ContactConfig::default(),
@@ -89,7 +98,16 @@ pub fn run(args: &ContactArgs) -> Result<()> {
     }
     bar.finish_and_clear();
 
-    table::write_csv_file(&args.out, &frames)?;
+    if frames.is_empty() {
+        return Err(fail(
+            Exit::NoResult,
+            format_args!(
+                "all {total} frames failed: nothing written ({} left as it was)",
+                args.out.display()
+            ),
+        ));
+    }
+    outputs.stage(&args.out, |tmp| Ok(table::write_csv_file(tmp, &frames)?))?;
     if let Some(path) = &args.plot {
         let outline = plot::plateau_outline(&tibia, &nalgebra::Isometry3::identity());
         let title = format!(
@@ -97,9 +115,11 @@ pub fn run(args: &ContactArgs) -> Result<()> {
             output::file_name(&args.poses),
             output::file_name(&args.tibia)
         );
-        plot::contact_paths(&frames, &outline, &title, path)
-            .with_context(|| format!("cannot draw {}", path.display()))?;
+        outputs.stage(path, |tmp| {
+            Ok(plot::contact_paths(&frames, &outline, &title, tmp)?)
+        })?;
     }
+    outputs.commit()?;
     if let Some(summary) = table::summarise(&frames) {
         if args.json {
             output::print_json(&summary)?;
@@ -117,10 +137,14 @@ pub fn run(args: &ContactArgs) -> Result<()> {
             }
         }
     }
-    anyhow::ensure!(
-        failed == 0,
-        "{failed} of {total} frames failed and were left out of {}",
-        args.out.display()
-    );
+    if failed > 0 {
+        return Err(fail(
+            Exit::Partial,
+            format_args!(
+                "{failed} of {total} frames failed and were left out of {}",
+                args.out.display()
+            ),
+        ));
+    }
     Ok(())
 }

@@ -7,7 +7,8 @@ use anyhow::{Context, Result};
 use genu_host::device::demo::{self, DemoInputs, DemoOptions};
 use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
 
-use crate::output;
+use crate::exit::{Exit, fail};
+use crate::output::{self, Outputs};
 
 /// The arguments of `genu demo`.
 #[derive(Debug, clap::Args)]
@@ -51,7 +52,23 @@ struct Json<'a> {
 
 /// Runs `genu demo`.
 pub fn run(args: &DemoArgs) -> Result<()> {
+    let percent = args.corruption_percent;
+    if !(0.0..=100.0).contains(&percent) {
+        return Err(fail(
+            Exit::Usage,
+            format_args!("--corruption-percent must be within 0–100, got {percent}"),
+        ));
+    }
     let inputs = DemoInputs::load(args.fixtures.as_deref())?;
+    let mut outputs = Outputs::new([demo::STREAM_FIXTURE, demo::CONFIG_FIXTURE].map(|name| {
+        args.fixtures
+            .clone()
+            .unwrap_or_else(demo::fixtures_dir)
+            .join(name)
+    }));
+    let dir = outputs.dir(Some(&args.out))?;
+    let csv = outputs.file(dir.join(demo::CSV_NAME))?;
+    let png = outputs.file(dir.join(demo::PLOT_NAME))?;
     let options = DemoOptions {
         corruption: args.corruption_percent / 100.0,
         seed: args.seed,
@@ -63,8 +80,13 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let report = demo::run(&inputs, &options, &mut |n| bar.set_position(n))
         .with_context(|| format!("device in the loop on {}", inputs.stream_source))?;
     bar.finish_and_clear();
-    let csv = demo::write_csv(&args.out, &inputs, &report)?;
-    let png = args.out.join(demo::PLOT_NAME);
+    outputs.stage(&csv, |tmp| {
+        Ok(genu_host::device::link::replay::write_csv(
+            tmp,
+            &inputs.samples,
+            &report.record,
+        )?)
+    })?;
     let (time_s, [medial, lateral, total]) = demo::forces_bw(&inputs, &report);
     let series = [
         Series::new("medial", time_s.clone(), medial, MEDIAL_COLOUR).with_peaks(Peaks::Global),
@@ -72,7 +94,16 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         Series::new("total", time_s, total, TOTAL_COLOUR).with_peaks(Peaks::Global),
     ];
     let title = demo::plot_title(&inputs);
-    plot::force_curves(&series, "time (s)", "contact force (BW)", &title, &png)?;
+    outputs.stage(&png, |tmp| {
+        Ok(plot::force_curves(
+            &series,
+            "time (s)",
+            "contact force (BW)",
+            &title,
+            tmp,
+        )?)
+    })?;
+    outputs.commit()?;
     let faults = &report.faults;
     if args.json {
         let json = Json {

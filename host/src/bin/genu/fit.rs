@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use genu_host::contact_points::contact::table;
 use genu_host::contact_points::trajectory;
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// The arguments of `genu fit`.
 #[derive(Debug, clap::Args)]
@@ -25,10 +25,13 @@ pub struct FitArgs {
 /// Runs `genu fit`.
 pub fn run(args: &FitArgs) -> Result<()> {
     let (csv, out) = (&args.csv, &args.out);
+    let mut outputs = Outputs::new([csv]);
+    outputs.file(out)?;
     let frames = table::read_csv(csv)?;
     let fit = trajectory::fit(&frames).with_context(|| format!("cannot fit {}", csv.display()))?;
     let file = trajectory::TrajectoryFile::from_fit(&fit, &csv.display().to_string());
-    trajectory::write_toml(out, &file)?;
+    outputs.stage(out, |tmp| Ok(trajectory::write_toml(tmp, &file)?))?;
+    outputs.commit()?;
     let report = fit.report();
     if args.json {
         output::print_json(&report)

@@ -18,7 +18,7 @@ use genu_host::msk::static_opt::StaticOptConfig;
 use serde::Serialize;
 
 use crate::kinematics::{KneeChoice, knee_model};
-use crate::output::{self, Columns, Time};
+use crate::output::{self, Columns, Outputs, Time};
 
 /// The trial run when none is given (in the data directory).
 pub const DEFAULT_TRIAL: &str = "gc4-jw/jw_ngait_og3.c3d";
@@ -48,6 +48,9 @@ pub struct ModelArgs {
     /// Body mass (kg). Default: JW's 66.7 kg (data README).
     #[arg(long, value_name = "KG", default_value_t = JW_BODY_MASS_KG, allow_negative_numbers = true)]
     pub mass_kg: f64,
+    /// Accept a `--mass-kg` outside the plausible 10–300 kg.
+    #[arg(long)]
+    pub allow_implausible_mass: bool,
     /// trajectory.toml for `--knee pcp`.
     #[arg(long, value_name = "FILE")]
     pub trajectory: Option<PathBuf>,
@@ -66,11 +69,7 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// The inverse-dynamics options (JW's, with this mass and leg).
     pub fn options(&self) -> Result<InverseDynamicsOptions> {
-        anyhow::ensure!(
-            self.mass_kg.is_finite() && self.mass_kg > 0.0,
-            "--mass-kg must be a positive number, got {}",
-            self.mass_kg
-        );
+        crate::mass::check_mass_kg(self.mass_kg, self.allow_implausible_mass)?;
         Ok(InverseDynamicsOptions {
             body_mass_kg: self.mass_kg,
             side: self.side,
@@ -86,12 +85,24 @@ impl ModelArgs {
         }
     }
 
+    /// The muscle model's path.
+    pub fn osim_path(&self) -> PathBuf {
+        self.osim
+            .clone()
+            .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_OSIM))
+    }
+
+    /// The files these arguments read (never outputs).
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let mut inputs = vec![self.osim_path()];
+        inputs.extend(self.trajectory.iter().cloned());
+        inputs.extend(self.static_opt.iter().cloned());
+        inputs
+    }
+
     /// The muscle model.
     pub fn osim(&self) -> Result<genu_host::io::osim::Model> {
-        let path = self
-            .osim
-            .clone()
-            .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_OSIM));
+        let path = self.osim_path();
         genu_host::io::osim::read(&path)
             .with_context(|| format!("cannot read the muscle model {}", path.display()))
     }
@@ -134,9 +145,27 @@ pub fn run_pipeline(
     Ok(run)
 }
 
-/// Writes `<stem>_forces.csv` and `.sto` (one row per stance frame, failed frames with NaN
-/// forces and their status) and `<stem>_muscle_forces.sto`; returns the paths.
-pub fn write_forces(dir: &Path, stem: &str, run: &ForcesRun, mass_kg: f64) -> Result<[PathBuf; 3]> {
+/// Plans `<stem>_forces.csv`, `<stem>_forces.sto` and `<stem>_muscle_forces.sto` in `dir`.
+///
+/// # Errors
+/// As [`Outputs::file`].
+pub fn plan_forces(outputs: &mut Outputs, dir: &Path, stem: &str) -> Result<[PathBuf; 3]> {
+    Ok([
+        outputs.file(dir.join(format!("{stem}_forces.csv")))?,
+        outputs.file(dir.join(format!("{stem}_forces.sto")))?,
+        outputs.file(dir.join(format!("{stem}_muscle_forces.sto")))?,
+    ])
+}
+
+/// Writes the files of [`plan_forces`]: `<stem>_forces.csv` and `.sto` (one row per stance
+/// frame, failed frames with NaN forces and their status) and `<stem>_muscle_forces.sto`.
+pub fn write_forces(
+    outputs: &mut Outputs,
+    [csv_path, sto_path, muscles_path]: &[PathBuf; 3],
+    stem: &str,
+    run: &ForcesRun,
+    mass_kg: f64,
+) -> Result<()> {
     let bw = body_weight_n(mass_kg);
     let frames = &run.contact.frames;
     let nan = f64::NAN;
@@ -170,11 +199,12 @@ pub fn write_forces(dir: &Path, stem: &str, run: &ForcesRun, mass_kg: f64) -> Re
             .enumerate()
             .map(|(k, name)| (*name, rows.iter().map(|r| r[k]).collect())),
     );
-    let csv_path = dir.join(format!("{stem}_forces.csv"));
-    table.write_csv(
-        &csv_path,
-        Some((FORCES_COLUMNS[FORCES_COLUMNS.len() - 1], &status)),
-    )?;
+    outputs.stage(csv_path, |tmp| {
+        table.write_csv(
+            tmp,
+            Some((FORCES_COLUMNS[FORCES_COLUMNS.len() - 1], &status)),
+        )
+    })?;
 
     // The .sto: numbers only, so the status is a code (1 solved, 0 failed).
     let solved = frames
@@ -182,11 +212,11 @@ pub fn write_forces(dir: &Path, stem: &str, run: &ForcesRun, mass_kg: f64) -> Re
         .map(|f| if f.outcome.is_ok() { 1.0 } else { 0.0 })
         .collect();
     table.push("solved", solved);
-    let sto_path = dir.join(format!("{stem}_forces.sto"));
     let title = format!("{stem} knee contact forces (genu forces)");
-    table.write_sto(&sto_path, &title, Time::First, None)?;
+    outputs.stage(sto_path, |tmp| {
+        table.write_sto(tmp, &title, Time::First, None)
+    })?;
 
-    let muscles_path = dir.join(format!("{stem}_muscle_forces.sto"));
     let mut muscles = Columns::new([("time", frames.iter().map(|f| f.time_s).collect())]);
     for (j, name) in run.contact.muscles.iter().enumerate() {
         let forces = frames
@@ -196,8 +226,9 @@ pub fn write_forces(dir: &Path, stem: &str, run: &ForcesRun, mass_kg: f64) -> Re
         muscles.push(name.clone(), forces);
     }
     let title = format!("{stem} muscle forces, N (genu forces)");
-    muscles.write_sto(&muscles_path, &title, Time::First, None)?;
-    Ok([csv_path, sto_path, muscles_path])
+    outputs.stage(muscles_path, |tmp| {
+        muscles.write_sto(tmp, &title, Time::First, None)
+    })
 }
 
 /// The `--json` summary of a run's contact forces (keys in alphabetical order, as printed).
@@ -370,13 +401,21 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         .trial
         .clone()
         .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_TRIAL));
+    let mut outputs = Outputs::new(args.model.inputs());
+    outputs.input(&trial_path);
+    let dir = outputs.dir(args.out.as_deref())?;
+    let stem = output::stem(&trial_path);
+    let forces_paths = plan_forces(&mut outputs, &dir, &stem)?;
+    let csv_path = outputs.file(dir.join(format!("{stem}_knee_loads.csv")))?;
+    let sto_path = outputs.file(dir.join(format!("{stem}_knee_loads.sto")))?;
+    if let Some(stream_path) = &args.stream {
+        outputs.file(stream_path)?;
+    }
     let osim = args.model.osim()?;
     let forces = run_pipeline(&trial_path, args.knee, &args.model, &osim)?;
     let d = &forces.trial.dynamics;
     let mass_kg = args.model.mass_kg;
 
-    let dir = output::out_dir(args.out.as_deref())?;
-    let stem = output::stem(&trial_path);
     let span = (d.stance.end_s - d.stance.start_s).max(f64::MIN_POSITIVE);
     let stance_pct = |t: f64, in_stance: bool| {
         if in_stance {
@@ -386,7 +425,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         }
     };
 
-    let forces_paths = write_forces(&dir, &stem, &forces, mass_kg)?;
+    write_forces(&mut outputs, &forces_paths, &stem, &forces, mass_kg)?;
     let rows: Vec<[f64; 9]> = d
         .frames
         .iter()
@@ -411,15 +450,11 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
             .enumerate()
             .map(|(k, name)| (*name, rows.iter().map(|r| r[k]).collect())),
     );
-    let csv_path = dir.join(format!("{stem}_knee_loads.csv"));
-    loads.write_csv(&csv_path, None)?;
-    let sto_path = dir.join(format!("{stem}_knee_loads.sto"));
-    loads.write_sto(
-        &sto_path,
-        &format!("{stem} knee loads (genu forces)"),
-        Time::First,
-        Some(true),
-    )?;
+    outputs.stage(&csv_path, |tmp| loads.write_csv(tmp, None))?;
+    let title = format!("{stem} knee loads (genu forces)");
+    outputs.stage(&sto_path, |tmp| {
+        loads.write_sto(tmp, &title, Time::First, Some(true))
+    })?;
 
     if let Some(stream_path) = &args.stream {
         let rows = genu_host::device::stream::from_inverse_dynamics(d, args.stream_stance_only);
@@ -444,8 +479,15 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
             std::env::args().collect::<Vec<_>>().join(" ")
         );
         let conventions = "knee load of the thigh on the shank at the knee centre, tibia frame (X anterior, Y proximal, Z right), moment internal (genu_core::reduced)";
-        genu_host::device::stream::write(stream_path, &rows, &[&source, &command, conventions])?;
+        outputs.stage(stream_path, |tmp| {
+            Ok(genu_host::device::stream::write(
+                tmp,
+                &rows,
+                &[&source, &command, conventions],
+            )?)
+        })?;
     }
+    outputs.commit()?;
 
     let max = |f: fn(&KneeLoads) -> f64| {
         d.stance_frames()

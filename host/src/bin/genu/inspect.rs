@@ -18,6 +18,9 @@ pub struct InspectArgs {
     /// Body mass in kilograms, to give implant forces in body weights.
     #[arg(long, value_name = "KG", allow_negative_numbers = true)]
     mass_kg: Option<f64>,
+    /// Accept a `--mass-kg` outside the plausible 10–300 kg.
+    #[arg(long)]
+    allow_implausible_mass: bool,
 }
 
 /// Runs `genu inspect`.
@@ -27,10 +30,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| genu_host::io::data::data_dir().join(inspect::DEFAULT_TRIAL));
     if let Some(mass) = args.mass_kg {
-        anyhow::ensure!(
-            mass.is_finite() && mass > 0.0,
-            "--mass-kg must be a positive number, got {mass}"
-        );
+        crate::mass::check_mass_kg(mass, args.allow_implausible_mass)?;
     }
     let summary = inspect::inspect(&file, args.mass_kg)
         .with_context(|| format!("cannot inspect {}", file.display()))?;

@@ -17,7 +17,8 @@ use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::stance::detect_stance;
 use serde::Serialize;
 
-use crate::output::{self, Columns, Time};
+use crate::exit::{Exit, WithExit};
+use crate::output::{self, Columns, Outputs, Time};
 
 /// The knee joint of `genu kinematics`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -123,7 +124,17 @@ pub fn knee_model(choice: KneeChoice, trajectory: Option<&Path>) -> Result<KneeM
 /// Runs `genu kinematics`.
 pub fn run(args: &KinematicsArgs) -> Result<()> {
     let side = args.side;
-    let knee = knee_model(args.knee, args.trajectory.as_deref())?;
+    let knee = knee_model(args.knee, args.trajectory.as_deref()).exit(Exit::Usage)?;
+    let mut outputs = Outputs::new([&args.trial]);
+    for input in args.implant_forces.iter().chain(&args.trajectory) {
+        outputs.input(input);
+    }
+    let dir = outputs.dir(args.out.as_deref())?;
+    let stem = output::stem(&args.trial);
+    let csv_path = outputs.file(dir.join(format!("{stem}_kinematics.csv")))?;
+    let mot_path = outputs.file(dir.join(format!("{stem}_kinematics.mot")))?;
+    let segments_path = outputs.file(dir.join(format!("{stem}_segments.csv")))?;
+    let residuals_path = outputs.file(dir.join(format!("{stem}_marker_residuals.csv")))?;
     let trial =
         read_c3d(&args.trial).with_context(|| format!("cannot read {}", args.trial.display()))?;
     let labels = MarkerLabels::grand_challenge(side);
@@ -150,11 +161,8 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
             })
             .collect();
     let rms = k.marker_rms_m();
-    let dir = output::out_dir(args.out.as_deref())?;
-    let stem = output::stem(&args.trial);
 
-    let csv_path = dir.join(format!("{stem}_kinematics.csv"));
-    let mut w = output::create(&csv_path)?;
+    outputs.write(&csv_path, |w| {
     writeln!(
         w,
         "time_s,knee_flexion_deg,knee_adduction_deg,knee_rotation_deg,hip_flexion_deg,ankle_flexion_deg,constraint_residual,marker_rms_mm,status"
@@ -175,7 +183,8 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
             frame.status.as_str()
         )?;
     }
-    w.flush()?;
+    Ok(())
+    })?;
 
     // The .mot: OpenSim-style coordinates in degrees.
     let names = [
@@ -197,52 +206,51 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
             angles.iter().map(|x| x[j][a]).collect(),
         );
     }
-    let mot_path = dir.join(format!("{stem}_kinematics.mot"));
-    mot.write_sto(
-        &mot_path,
-        &format!("{stem} genu kinematics"),
-        Time::First,
-        Some(true),
-    )?;
+    let title = format!("{stem} genu kinematics");
+    outputs.stage(&mot_path, |tmp| {
+        mot.write_sto(tmp, &title, Time::First, Some(true))
+    })?;
 
     // Segment poses (SCS origin and quaternion, lab frame) and per-marker residuals.
-    let mut w = output::create(&dir.join(format!("{stem}_segments.csv")))?;
-    writeln!(w, "time_s,segment,x_m,y_m,z_m,qw,qx,qy,qz")?;
-    for (f, frame) in k.frames.iter().enumerate() {
-        for (s, name) in ["pelvis", "thigh", "shank", "foot"].iter().enumerate() {
-            if let Ok(p) = model.segment_frame(&frame.q, s) {
-                let (t, r) = (p.translation.vector, p.rotation);
-                writeln!(
-                    w,
-                    "{:.6},{name},{:.6},{:.6},{:.6},{:.8},{:.8},{:.8},{:.8}",
-                    trial.frame_time_s(f),
-                    t.x,
-                    t.y,
-                    t.z,
-                    r.w,
-                    r.i,
-                    r.j,
-                    r.k
-                )?;
+    outputs.write(&segments_path, |w| {
+        writeln!(w, "time_s,segment,x_m,y_m,z_m,qw,qx,qy,qz")?;
+        for (f, frame) in k.frames.iter().enumerate() {
+            for (s, name) in ["pelvis", "thigh", "shank", "foot"].iter().enumerate() {
+                if let Ok(p) = model.segment_frame(&frame.q, s) {
+                    let (t, r) = (p.translation.vector, p.rotation);
+                    writeln!(
+                        w,
+                        "{:.6},{name},{:.6},{:.6},{:.6},{:.8},{:.8},{:.8},{:.8}",
+                        trial.frame_time_s(f),
+                        t.x,
+                        t.y,
+                        t.z,
+                        r.w,
+                        r.i,
+                        r.j,
+                        r.k
+                    )?;
+                }
             }
         }
-    }
-    w.flush()?;
-    let mut w = output::create(&dir.join(format!("{stem}_marker_residuals.csv")))?;
-    writeln!(
-        w,
-        "time_s,{}",
-        k.marker_names
-            .iter()
-            .map(|n| format!("{n}_mm"))
-            .collect::<Vec<_>>()
-            .join(",")
-    )?;
-    for (f, r) in k.marker_residual_m.iter().enumerate() {
-        let cells: Vec<String> = r.iter().map(|e| format!("{:.3}", e * 1e3)).collect();
-        writeln!(w, "{:.6},{}", trial.frame_time_s(f), cells.join(","))?;
-    }
-    w.flush()?;
+        Ok(())
+    })?;
+    outputs.write(&residuals_path, |w| {
+        writeln!(
+            w,
+            "time_s,{}",
+            k.marker_names
+                .iter()
+                .map(|n| format!("{n}_mm"))
+                .collect::<Vec<_>>()
+                .join(",")
+        )?;
+        for (f, r) in k.marker_residual_m.iter().enumerate() {
+            let cells: Vec<String> = r.iter().map(|e| format!("{:.3}", e * 1e3)).collect();
+            writeln!(w, "{:.6},{}", trial.frame_time_s(f), cells.join(","))?;
+        }
+        Ok(())
+    })?;
 
     let foot: Vec<String> = labels.foot.clone();
     let foot: Vec<&str> = foot.iter().map(String::as_str).collect();
@@ -283,6 +291,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         summary.goniometer_r = Some(pearson(&ours, &gon));
         summary.peak_flexion_error_deg = Some(peak(&ours) - peak(&gon));
     }
+    outputs.commit()?;
     if args.json {
         println!("{}", serde_json::to_string(&summary)?);
     } else {

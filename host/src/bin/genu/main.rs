@@ -1,5 +1,6 @@
 //! The `genu` command line: one subcommand per job, one file per subcommand, and [`output`]
-//! for what they all write. Library errors get their context here.
+//! for what they all write. Library errors get their context here, and their exit code
+//! ([`exit`]).
 
 use std::process::ExitCode;
 
@@ -10,10 +11,12 @@ mod compare;
 mod contact;
 mod demo;
 mod device;
+mod exit;
 mod fit;
 mod forces;
 mod inspect;
 mod kinematics;
+mod mass;
 mod output;
 mod reduce;
 mod stream;
@@ -86,8 +89,8 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("genu: error: {err:#}");
-            ExitCode::FAILURE
+            eprintln!("genu: error: {}", exit::message(&err));
+            exit::code(&err).into()
         }
     }
 }

@@ -27,7 +27,7 @@ use genu_host::msk::model::KneeModel;
 use genu_host::msk::static_opt::StaticOptConfig;
 use serde::Serialize;
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
 const JW_MASS_KG: f64 = 66.7;
@@ -86,6 +86,9 @@ pub struct ReduceArgs {
     /// Body mass (kg): the configuration's body weight. Default: JW's 66.7 kg.
     #[arg(long, value_name = "KG", default_value_t = JW_MASS_KG)]
     mass_kg: f64,
+    /// Accept a `--mass-kg` outside the plausible 10–300 kg.
+    #[arg(long)]
+    allow_implausible_mass: bool,
     /// The device configuration to write: the binary record, or its TOML view for `.toml`.
     #[arg(long, value_name = "CONFIG")]
     out: PathBuf,
@@ -149,16 +152,21 @@ fn trajectory(path: Option<&Path>) -> Result<Trajectory> {
 
 /// Runs `genu reduce`.
 pub fn run(args: &ReduceArgs) -> Result<()> {
-    anyhow::ensure!(
-        args.mass_kg.is_finite() && args.mass_kg > 0.0,
-        "--mass-kg must be a positive number, got {}",
-        args.mass_kg
-    );
+    crate::mass::check_mass_kg(args.mass_kg, args.allow_implausible_mass)?;
     let model_path = or_data(
         args.model.as_ref(),
         "gait2392/gait2392_thelen2003muscle.osim",
     );
     let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
+    let mut outputs = Outputs::new([&model_path, &trial_path]);
+    if let Some(input) = &args.trajectory {
+        outputs.input(input);
+    }
+    outputs.file(&args.out)?;
+    let toml_view = args.out.with_extension("toml");
+    if args.toml {
+        outputs.file(&toml_view)?;
+    }
     let model = genu_host::io::osim::read(&model_path)?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
     let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
@@ -215,10 +223,18 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         .map(|(f, _)| (f.frames_solved(), f.frames.len()));
     let config = reduction.config::<DEFAULT_GROUPS>(&trajectory, body_weight_n)?;
     let names = genu_core::reduced::stand_in::GROUP_NAMES;
-    genu_host::device::config::write(&args.out, &config, Some(&names))?;
+    let write = |tmp: &Path| {
+        Ok(genu_host::device::config::write(
+            tmp,
+            &config,
+            Some(&names),
+        )?)
+    };
+    outputs.stage(&args.out, write)?;
     if args.toml {
-        genu_host::device::config::write(&args.out.with_extension("toml"), &config, Some(&names))?;
+        outputs.stage(&toml_view, write)?;
     }
+    outputs.commit()?;
     if args.json {
         let groups = reduction
             .groups

@@ -12,7 +12,7 @@ use genu_host::device::link::{
 };
 use genu_host::device::stream::StreamSample;
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// The arguments of `genu stream`.
 #[derive(Debug, clap::Args)]
@@ -47,6 +47,10 @@ pub struct StreamArgs {
 
 /// Runs `genu stream`: upload, replay, compare; a progress bar while it runs.
 pub fn run(args: &StreamArgs) -> Result<()> {
+    let mut outputs = Outputs::new([&args.input, &args.config]);
+    if let Some(out) = &args.out {
+        outputs.file(out)?;
+    }
     let samples = genu_host::device::stream::read(&args.input)?;
     let config = genu_host::device::config::read::<DEFAULT_GROUPS>(&args.config)?;
     let rate_hz = replay::stream_rate_hz(&samples)
@@ -90,8 +94,9 @@ pub fn run(args: &StreamArgs) -> Result<()> {
     )?;
     let summary = replay::summarize(&record, host_crc_errors, diff);
     if let Some(out) = &args.out {
-        replay::write_csv(out, &samples, &record)?;
+        outputs.stage(out, |tmp| Ok(replay::write_csv(tmp, &samples, &record)?))?;
     }
+    outputs.commit()?;
     if args.json {
         output::print_json(&summary)?;
     } else {

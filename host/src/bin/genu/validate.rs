@@ -17,11 +17,13 @@ use genu_host::msk::validate::{
 use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
 use serde::Serialize;
 
+use crate::exit::{Exit, WithExit};
 use crate::forces::{
-    CompartmentPeaks, ContactSummary, DEFAULT_TRIAL, ModelArgs, run_pipeline, write_forces,
+    CompartmentPeaks, ContactSummary, DEFAULT_TRIAL, ModelArgs, plan_forces, run_pipeline,
+    write_forces,
 };
-use crate::kinematics::KneeChoice;
-use crate::output::{self, Columns, Time};
+use crate::kinematics::{KneeChoice, knee_model};
+use crate::output::{self, Columns, Outputs, Time};
 
 /// The implant forces of the default trial (in the data directory).
 pub const DEFAULT_IMPLANT: &str = "gc4-jw/jw_ngait_og3_knee_forces.csv";
@@ -136,19 +138,25 @@ fn plot_model(
         series.push(Series::new(*name, percent(), p, colours[i]).with_peaks(Peaks::Halves));
         series.push(Series::new(format!("{name} (implant)"), percent(), m, colours[i]).dashed());
     }
-    plot::force_curves(&series, "stance (%)", "contact force (BW)", title, path)
-        .with_context(|| format!("cannot draw {}", path.display()))
+    Ok(plot::force_curves(
+        &series,
+        "stance (%)",
+        "contact force (BW)",
+        title,
+        path,
+    )?)
 }
 
 /// Writes the stance curves of one model with the measured ones: `<stem>_<model>_stance.csv`
 /// and `.sto` (the `.sto` time column is the time within stance, s).
 fn write_curves(
-    dir: &Path,
+    outputs: &mut Outputs,
+    [csv, sto]: &[PathBuf; 2],
     stem: &str,
     predicted: &[StanceCurve; 3],
     measured: &[StanceCurve; 3],
     mass_kg: f64,
-) -> Result<[PathBuf; 2]> {
+) -> Result<()> {
     let bw = body_weight_n(mass_kg);
     let mut table = Columns::new([("stance_pct", percent())]);
     for (i, name) in COMPARTMENTS.iter().enumerate() {
@@ -160,14 +168,13 @@ fn write_curves(
             );
         }
     }
-    let csv = dir.join(format!("{stem}_stance.csv"));
-    table.write_csv(&csv, None)?;
+    outputs.stage(csv, |tmp| table.write_csv(tmp, None))?;
     let duration = predicted[0].duration_s;
     let time: Vec<f64> = percent().iter().map(|p| p / 100.0 * duration).collect();
-    let sto = dir.join(format!("{stem}_stance.sto"));
     let title = format!("{stem} contact forces over stance (genu validate)");
-    table.write_sto(&sto, &title, Time::Given(&time), None)?;
-    Ok([csv, sto])
+    outputs.stage(sto, |tmp| {
+        table.write_sto(tmp, &title, Time::Given(&time), None)
+    })
 }
 
 /// Runs `genu validate`.
@@ -192,9 +199,32 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         }
     }
     let mass_kg = args.model.mass_kg;
-    let osim = args.model.osim()?;
-    let dir = output::out_dir(args.out.as_deref())?;
+    // Every option and output is checked before the first model runs.
+    args.model.options()?;
+    for &knee in &knees {
+        knee_model(knee, args.model.trajectory.as_deref()).exit(Exit::Usage)?;
+    }
+    let mut outputs = Outputs::new(args.model.inputs());
+    outputs.input(&trial);
+    outputs.input(&implant_path);
+    let dir = outputs.dir(args.out.as_deref())?;
     let stem = output::stem(&trial);
+    let mut planned = BTreeMap::new();
+    for &knee in &knees {
+        let model_stem = format!("{stem}_{}", knee.name());
+        let forces = plan_forces(&mut outputs, &dir, &model_stem)?;
+        let curves = [
+            outputs.file(dir.join(format!("{model_stem}_stance.csv")))?,
+            outputs.file(dir.join(format!("{model_stem}_stance.sto")))?,
+        ];
+        let plots = [
+            outputs.file(dir.join(format!("{model_stem}_validation.png")))?,
+            outputs.file(dir.join(format!("{model_stem}_validation.svg")))?,
+        ];
+        planned.insert(knee.name(), (forces, curves, plots));
+    }
+    let csv = outputs.file(dir.join(format!("{stem}_validation.csv")))?;
+    let osim = args.model.osim()?;
     let bw = body_weight_n(mass_kg);
 
     let mut summary: BTreeMap<String, Entry> = BTreeMap::new();
@@ -213,7 +243,11 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         )
         .with_context(|| format!("{}: implant over stance", implant_path.display()))?;
         let model_stem = format!("{stem}_{name}");
-        written.extend(write_forces(&dir, &model_stem, &forces, mass_kg)?);
+        let Some((forces_paths, curves_paths, plot_paths)) = planned.get(name) else {
+            anyhow::bail!("internal: no outputs planned for {name}");
+        };
+        write_forces(&mut outputs, forces_paths, &model_stem, &forces, mass_kg)?;
+        written.extend(forces_paths.iter().cloned());
         let c = ContactSummary::of(&forces, mass_kg);
         // Failed frames are never filled in: without solved frames over the whole stance there
         // is no curve to compare, and the model is reported without an agreement.
@@ -233,23 +267,21 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
             }
         };
         let a: CompartmentAgreement = compartments(&predicted, &measured, mass_kg)?;
-        written.extend(write_curves(
-            &dir,
+        write_curves(
+            &mut outputs,
+            curves_paths,
             &model_stem,
             &predicted,
             &measured,
             mass_kg,
-        )?);
-        for ext in ["png", "svg"] {
-            let path = dir.join(format!("{model_stem}_validation.{ext}"));
-            plot_model(
-                &path,
-                &format!("{stem}: {name} knee vs implant"),
-                &predicted,
-                &measured,
-                mass_kg,
-            )?;
-            written.push(path);
+        )?;
+        written.extend(curves_paths.iter().cloned());
+        for path in plot_paths {
+            let title = format!("{stem}: {name} knee vs implant");
+            outputs.stage(path, |tmp| {
+                plot_model(tmp, &title, &predicted, &measured, mass_kg)
+            })?;
+            written.push(path.clone());
         }
         summary.insert(
             name.to_owned(),
@@ -279,8 +311,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         }
         summary.insert("model_differences".to_owned(), Entry::Differences(diffs));
     }
-    let csv = dir.join(format!("{stem}_validation.csv"));
-    let mut w = output::create(&csv)?;
+    outputs.write(&csv, |w| {
     writeln!(
         w,
         "model,compartment,rmse_n,rmse_bw,r2,determination,pk1_error_pct,pk2_error_pct,pk1_error_n,pk2_error_n"
@@ -299,9 +330,10 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
             x.pk2_error_n
         )?;
     }
-    w.flush()
-        .with_context(|| format!("cannot write {}", csv.display()))?;
+    Ok(())
+    })?;
     written.push(csv);
+    outputs.commit()?;
 
     if args.json {
         return output::print_json(&summary);
