@@ -264,7 +264,14 @@ pub fn run(
         &record,
     )
     .map_err(DemoError::Estimator)?;
-    let summary = replay::summarize(&record, host_crc, diff);
+    let summary = replay::summarize::<DEFAULT_GROUPS, DEFAULT_VARIABLES>(
+        &inputs.config,
+        &inputs.samples,
+        &record,
+        host_crc,
+        diff,
+    )
+    .map_err(DemoError::Estimator)?;
     let body_weight_n = inputs.config.model.body_weight_n;
     let (peaks, solved) = peaks_bw(&record, body_weight_n)
         .ok_or_else(|| DemoError::NothingSolved(inputs.stream_source.to_string()))?;

@@ -12,6 +12,7 @@ use genu_host::device::link::{
 };
 use genu_host::device::stream::StreamSample;
 
+use crate::exit::{Exit, fail};
 use crate::output::{self, Outputs};
 
 /// The arguments of `genu stream`.
@@ -43,10 +44,22 @@ pub struct StreamArgs {
     /// Print one JSON object (stable keys) instead of text.
     #[arg(long)]
     json: bool,
+    /// The run fails (exit 5, outputs written) when more than this share of the samples sent
+    /// were not solved: lost on the link, rejected by the device (NaN, infinite or out of
+    /// range), unsolved or stale. 1 % by default: a clean link loses none.
+    #[arg(long, value_name = "PERCENT", default_value_t = 1.0)]
+    max_failed_percent: f64,
 }
 
 /// Runs `genu stream`: upload, replay, compare; a progress bar while it runs.
 pub fn run(args: &StreamArgs) -> Result<()> {
+    let max = args.max_failed_percent;
+    if !(0.0..=100.0).contains(&max) {
+        return Err(fail(
+            Exit::Usage,
+            format_args!("--max-failed-percent must be within 0–100, got {max}"),
+        ));
+    }
     let mut outputs = Outputs::new([&args.input, &args.config]);
     if let Some(out) = &args.out {
         outputs.file(out)?;
@@ -76,14 +89,18 @@ pub fn run(args: &StreamArgs) -> Result<()> {
             let mut session = Session::new(tx, rx);
             let record = job.run(&mut session);
             session.tx_mut().close();
-            let status = process.finish(std::time::Duration::from_secs(10))?;
+            // A device that failed (no answer in time, refused) is not waited for: killed now.
+            let grace = if record.is_ok() { 10 } else { 0 };
+            let status = process.finish(std::time::Duration::from_secs(grace))?;
             let crc = session.counters().crc_errors;
             drop(session);
             let record = record?;
-            anyhow::ensure!(
-                status.success(),
-                "device command `{command}` ended with {status}"
-            );
+            if !status.success() {
+                return Err(fail(
+                    Exit::Device,
+                    format_args!("device command `{command}` ended with {status}"),
+                ));
+            }
             (record, crc)
         } else {
             stream_serial(&job, rate_hz)?
@@ -92,7 +109,13 @@ pub fn run(args: &StreamArgs) -> Result<()> {
     let diff = replay::max_abs_diff_vs_in_process::<DEFAULT_GROUPS, DEFAULT_VARIABLES>(
         &config, &samples, &record,
     )?;
-    let summary = replay::summarize(&record, host_crc_errors, diff);
+    let summary = replay::summarize::<DEFAULT_GROUPS, DEFAULT_VARIABLES>(
+        &config,
+        &samples,
+        &record,
+        host_crc_errors,
+        diff,
+    )?;
     if let Some(out) = &args.out {
         outputs.stage(out, |tmp| Ok(replay::write_csv(tmp, &samples, &record)?))?;
     }
@@ -104,6 +127,28 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         if let Some(out) = &args.out {
             println!("-> {}", out.display());
         }
+    }
+    let failed = summary.not_solved();
+    let share = 100.0 * failed as f64 / summary.samples_sent.max(1) as f64;
+    if share > args.max_failed_percent {
+        return Err(fail(
+            Exit::Partial,
+            format_args!(
+                "{failed} of {} samples were not solved ({share:.1} % > --max-failed-percent \
+                 {}): {} no answer, {} rejected{}, {} unsolved, {} stale",
+                summary.samples_sent,
+                args.max_failed_percent,
+                summary.dropped,
+                summary.rejected,
+                if summary.rejected > 0 {
+                    format!(" ({})", summary.rejected_reasons.words())
+                } else {
+                    String::new()
+                },
+                summary.unsolved,
+                summary.stale
+            ),
+        ));
     }
     Ok(())
 }

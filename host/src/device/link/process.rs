@@ -3,7 +3,9 @@
 //! `COMMAND` runs under `sh -c` with its stdin and stdout piped to the session (its stderr is
 //! left to the terminal, where e.g. the QEMU firmware writes its report). Ending the session
 //! closes its stdin, which ends a host firmware loop (`genu device`); a process that has not
-//! exited after a grace period is killed.
+//! exited after a grace period is killed. On Unix the command runs in a process group of its
+//! own, and the whole group is killed at the end (a shell's children too, which would
+//! otherwise keep the pipe open and the session's reader waiting for ever).
 
 use std::io::{self, Write};
 use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
@@ -57,7 +59,10 @@ impl DeviceProcess {
             command: command.to_owned(),
             source,
         };
-        let mut child = Command::new("sh")
+        let mut sh = Command::new("sh");
+        #[cfg(unix)]
+        std::os::unix::process::CommandExt::process_group(&mut sh, 0);
+        let mut child = sh
             .arg("-c")
             .arg(command)
             .stdin(Stdio::piped())
@@ -89,13 +94,30 @@ impl DeviceProcess {
         };
         loop {
             if let Some(status) = self.child.try_wait().map_err(wait_error)? {
+                self.kill_group();
                 return Ok(status);
             }
             if Instant::now() >= deadline {
+                self.kill_group();
                 let _ = self.child.kill();
                 return self.child.wait().map_err(wait_error);
             }
             std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Kills what is left of the command's process group (Unix; nothing elsewhere).
+    fn kill_group(&self) {
+        #[cfg(unix)]
+        {
+            // The group's id is the shell's pid (`process_group(0)`); a group already gone
+            // is not an error worth reporting.
+            let group = format!("-{}", self.child.id());
+            let _ = Command::new("kill")
+                .args(["-KILL", "--", &group])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .status();
         }
     }
 }

@@ -2,7 +2,19 @@
 //! estimator run in-process.
 //!
 //! # Summary keys (`--json`)
-//! - `samples_sent`, `estimates_received` (every `Estimate`, stale repeats included);
+//! Counted by sequence number: every sample sent is exactly one of `answered` or `dropped`
+//! (`samples_sent = answered + dropped`), and every answered sample exactly one of `solved`,
+//! `rejected`, `unsolved` or `stale` (`answered = solved + rejected + unsolved + stale`).
+//! - `samples_sent`, `estimates_received` (every `Estimate`, stale repeats and duplicates
+//!   included: `estimates_received = answered + duplicates`);
+//! - `answered`: samples with at least one answer; `duplicates`: answers beyond the first;
+//!   `late_answers`: answered samples whose first answer came after the host had given them
+//!   up or passed them (they are answered, not dropped);
+//! - `solved`: samples with a fresh `SOLVED` estimate; `rejected`: fresh answers
+//!   `SAMPLE_REJECTED` (a NaN, infinite or out-of-range field: nothing solved), with
+//!   `rejected_reasons` counted per reason from the samples themselves; `unsolved`: a fresh
+//!   answer with a solver failure; `stale`: only stale answers (the device held its last
+//!   estimate: the sample came too late or repeated a `seq`);
 //! - `crc_errors`: frames that failed their CRC, on the device (its last `Stats`) and on the
 //!   host together;
 //! - `dropped`: samples sent that got no answer at all (lost on the link or dropped by the
@@ -18,8 +30,8 @@ use std::io::Write as _;
 use std::path::Path;
 
 use genu_core::config::DeviceConfig;
-use genu_core::estimator::Estimator;
-use genu_core::wire::{Message, estimate_flags};
+use genu_core::estimator::{EstimateStatus, Estimator, Rejection};
+use genu_core::wire::{Message, estimate_flags, estimate_status};
 use serde::Serialize;
 
 use super::session::FrameSink;
@@ -33,6 +45,22 @@ pub struct ReplaySummary {
     pub samples_sent: u64,
     /// Estimates received.
     pub estimates_received: u64,
+    /// Samples with at least one answer.
+    pub answered: u64,
+    /// Answers beyond the first for a sample.
+    pub duplicates: u64,
+    /// Answered samples whose first answer came after the host had settled them.
+    pub late_answers: u64,
+    /// Samples solved (a fresh `SOLVED` estimate).
+    pub solved: u64,
+    /// Samples the device rejected before solving.
+    pub rejected: u64,
+    /// Why, per reason (from the samples).
+    pub rejected_reasons: RejectedReasons,
+    /// Samples answered fresh with a solver failure.
+    pub unsolved: u64,
+    /// Samples answered only stale.
+    pub stale: u64,
     /// CRC failures, device and host.
     pub crc_errors: u64,
     /// Samples with no answer.
@@ -45,13 +73,78 @@ pub struct ReplaySummary {
     pub max_abs_diff_vs_inprocess_n: f64,
 }
 
+/// The rejected samples per reason (`genu_core::estimator::Rejection`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct RejectedReasons {
+    /// Flexion NaN or infinite.
+    pub non_finite_flexion: u64,
+    /// Flexion outside the configuration's plausible range.
+    pub flexion_out_of_range: u64,
+    /// A force or moment NaN or infinite.
+    pub non_finite_load: u64,
+    /// A force component beyond the configuration's `force_max_n`.
+    pub force_out_of_range: u64,
+    /// A moment component beyond the configuration's `moment_max_nm`.
+    pub moment_out_of_range: u64,
+}
+
+impl RejectedReasons {
+    fn count(&mut self, reason: Rejection) {
+        *match reason {
+            Rejection::NonFiniteFlexion => &mut self.non_finite_flexion,
+            Rejection::FlexionOutOfRange => &mut self.flexion_out_of_range,
+            Rejection::NonFiniteLoad => &mut self.non_finite_load,
+            Rejection::ForceOutOfRange => &mut self.force_out_of_range,
+            Rejection::MomentOutOfRange => &mut self.moment_out_of_range,
+        } += 1;
+    }
+
+    /// The reasons with a count, in words (`3 non-finite load, 1 flexion out of range`).
+    pub fn words(&self) -> String {
+        [
+            (self.non_finite_flexion, "non-finite flexion"),
+            (self.flexion_out_of_range, "flexion out of range"),
+            (self.non_finite_load, "non-finite load"),
+            (self.force_out_of_range, "force out of range"),
+            (self.moment_out_of_range, "moment out of range"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!("{n} {what}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+    }
+}
+
+impl ReplaySummary {
+    /// Samples sent that were not solved: dropped, rejected, unsolved or stale.
+    pub fn not_solved(&self) -> u64 {
+        self.samples_sent - self.solved.min(self.samples_sent)
+    }
+}
+
 impl fmt::Display for ReplaySummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "samples sent {}, estimates received {}, no answer {}",
-            self.samples_sent, self.estimates_received, self.dropped
+            "samples sent {}: {} answered, {} no answer; estimates received {} ({} duplicates, \
+             {} late answers)",
+            self.samples_sent,
+            self.answered,
+            self.dropped,
+            self.estimates_received,
+            self.duplicates,
+            self.late_answers
         )?;
+        write!(
+            f,
+            "answered: {} solved, {} rejected, {} unsolved, {} stale",
+            self.solved, self.rejected, self.unsolved, self.stale
+        )?;
+        if self.rejected > 0 {
+            write!(f, " (rejected: {})", self.rejected_reasons.words())?;
+        }
+        writeln!(f)?;
         writeln!(
             f,
             "link: {} CRC errors; device: {} late, {} deadline misses",
@@ -137,12 +230,44 @@ pub fn max_abs_diff_vs_in_process<const K: usize, const N: usize>(
     Ok(max)
 }
 
-/// The summary of a finished stream.
-pub fn summarize(
+/// The summary of a finished stream of `samples` with `config`.
+///
+/// # Errors
+/// The configuration's error (it was validated before, so only if it changed).
+pub fn summarize<const K: usize, const N: usize>(
+    config: &DeviceConfig<K>,
+    samples: &[StreamSample],
     record: &StreamRecord,
     host_crc_errors: u64,
     max_abs_diff_vs_inprocess_n: f64,
-) -> ReplaySummary {
+) -> Result<ReplaySummary, genu_core::config::ConfigError> {
+    // The reasons come from the samples: rejection depends only on the limits, not the state.
+    let mut checker = Estimator::<K, N>::new(config)?;
+    let (mut solved, mut rejected, mut unsolved, mut stale) = (0u64, 0u64, 0u64, 0u64);
+    let mut reasons = RejectedReasons::default();
+    for (seq, answers) in record.answers.iter().enumerate() {
+        if answers.is_empty() {
+            continue;
+        }
+        let mut fresh = answers
+            .iter()
+            .filter(|a| a.flags & estimate_flags::STALE == 0);
+        if fresh.clone().any(|a| a.status == estimate_status::SOLVED) {
+            solved += 1;
+        } else if let Some(a) = fresh.next() {
+            if a.status == estimate_status::SAMPLE_REJECTED {
+                rejected += 1;
+                let reason = samples.get(seq).map(|s| checker.step(&s.sample).status);
+                if let Some(EstimateStatus::Rejected(r)) = reason {
+                    reasons.count(r);
+                }
+            } else {
+                unsolved += 1;
+            }
+        } else {
+            stale += 1;
+        }
+    }
     let (crc, late, misses) = match record.device_stats {
         Some(Message::Stats {
             crc_errors,
@@ -156,15 +281,24 @@ pub fn summarize(
         ),
         _ => (0, 0, 0),
     };
-    ReplaySummary {
+    let answered = record.answered() as u64;
+    Ok(ReplaySummary {
         samples_sent: record.samples_sent,
         estimates_received: record.estimates_received() as u64,
+        answered,
+        duplicates: record.duplicates() as u64,
+        late_answers: record.late_answers,
+        solved,
+        rejected,
+        rejected_reasons: reasons,
+        unsolved,
+        stale,
         crc_errors: crc + host_crc_errors,
-        dropped: record.answers.iter().filter(|a| a.is_empty()).count() as u64,
+        dropped: record.samples_sent.saturating_sub(answered),
         late,
         deadline_misses: misses,
         max_abs_diff_vs_inprocess_n,
-    }
+    })
 }
 
 /// Uploads `config`, streams `samples` and asks for the final `Stats`.

@@ -81,6 +81,9 @@ pub struct StreamRecord {
     pub faults: Vec<Message>,
     /// Times the window was given up after [`StreamOptions::answer_timeout`].
     pub timeouts: u64,
+    /// First answers to a sample that arrived after the host had settled it (given up after
+    /// a timeout, or passed by the answer to a later sample): answered, but late.
+    pub late_answers: u64,
 }
 
 impl StreamRecord {
@@ -92,6 +95,12 @@ impl StreamRecord {
     /// Estimates received in all.
     pub fn estimates_received(&self) -> usize {
         self.answers.iter().map(Vec::len).sum()
+    }
+
+    /// Answers beyond the first for a sample (the link duplicated it, or the device answered
+    /// it again).
+    pub fn duplicates(&self) -> usize {
+        self.answers.iter().map(|a| a.len().saturating_sub(1)).sum()
     }
 }
 
@@ -351,6 +360,13 @@ impl<W: FrameSink> Session<W> {
             wait = Duration::ZERO;
             match message {
                 Message::Estimate(estimate) => {
+                    let first = record
+                        .answers
+                        .get(estimate.seq as usize)
+                        .is_some_and(Vec::is_empty);
+                    if first && !in_flight.contains(&estimate.seq) {
+                        record.late_answers += 1;
+                    }
                     // The device answers in order: everything up to `seq` is settled.
                     while in_flight.front().is_some_and(|&s| s <= estimate.seq) {
                         in_flight.pop_front();
