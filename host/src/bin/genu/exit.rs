@@ -57,11 +57,19 @@ impl fmt::Display for Failure {
 }
 
 /// An error and its causes in one line, `outer: inner: …`, a cause left out when its text is
-/// already in the line (errors that print their source, then have it printed again).
+/// already in the line (errors that print their source, then have it printed again), and a
+/// cause's leading `F: ` dropped when the line already ends with `F`.
 pub fn message(error: &anyhow::Error) -> String {
     let mut text = String::new();
     for cause in error.chain() {
-        let s = cause.to_string();
+        let mut s = cause.to_string();
+        // `cannot read F` then `F: why`: F once.
+        let last = text.rsplit(' ').next().unwrap_or("");
+        if !last.is_empty()
+            && let Some(rest) = s.strip_prefix(&format!("{last}: "))
+        {
+            s = rest.to_owned();
+        }
         if !text.contains(&s) {
             if !text.is_empty() {
                 text.push_str(": ");

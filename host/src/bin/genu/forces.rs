@@ -401,6 +401,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         .trial
         .clone()
         .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_TRIAL));
+    args.model.options()?;
     let mut outputs = Outputs::new(args.model.inputs());
     outputs.input(&trial_path);
     let dir = outputs.dir(args.out.as_deref())?;
