@@ -174,11 +174,13 @@ impl StanceCurve {
         })
     }
 
-    /// pk1 over `[0, 50] %`, pk2 over `[50, 100] %`.
+    /// pk1 over `[0, 50] %`, pk2 over `[50, 100] %` (of a curve of [`STANCE_POINTS`] values;
+    /// the points a shorter curve lacks do not count, and a half with none has −∞ at its first
+    /// index).
     pub fn peaks(&self) -> Peaks {
         let max_in = |lo: usize, hi: usize| {
             (lo..=hi)
-                .map(|i| (i, self.values[i]))
+                .filter_map(|i| self.values.get(i).map(|&v| (i, v)))
                 .fold(
                     (lo, f64::NEG_INFINITY),
                     |a, b| if b.1 > a.1 { b } else { a },

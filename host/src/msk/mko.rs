@@ -93,12 +93,20 @@ pub enum FrameStatus {
 }
 
 impl FrameStatus {
-    /// Whether the frame has coordinates (everything but underdetermined and singular).
+    /// Whether the frame is solved: converged (the contact-point flexion iteration may have
+    /// stopped at its cap, on a converged Newton solve). A Newton solve stopped at its
+    /// iteration cap is not: its last iterate can be far from the markers.
     pub fn is_solved(&self) -> bool {
         matches!(
             self,
-            FrameStatus::Converged | FrameStatus::NotConverged | FrameStatus::FlexionNotConverged
+            FrameStatus::Converged | FrameStatus::FlexionNotConverged
         )
+    }
+
+    /// Whether the frame has coordinates at all (solved, or the last iterate of a solve that
+    /// did not converge), e.g. for its marker residuals.
+    pub fn has_coordinates(&self) -> bool {
+        self.is_solved() || *self == FrameStatus::NotConverged
     }
 
     /// The status word used in the CSV outputs.
@@ -275,7 +283,7 @@ fn marker_residuals(
     solution: &FrameSolution,
     positions: &[Option<Vector3<f64>>],
 ) -> Result<Vec<f64>, MkoError> {
-    if !solution.status.is_solved() {
+    if !solution.status.has_coordinates() {
         return Ok(vec![f64::NAN; positions.len()]);
     }
     let (phi_m, _) = model.marker_phi(&solution.q, positions)?;

@@ -129,6 +129,9 @@ pub enum FrameFailure {
     NotConverged,
     /// The solver could not be set up or updated with the frame's data.
     Setup,
+    /// The solution is physically impossible (a contact force or a muscle force beyond its
+    /// stated limit, [`crate::msk::forces::contact`]): not a result.
+    Implausible,
 }
 
 impl FrameFailure {
@@ -139,6 +142,7 @@ impl FrameFailure {
             Self::Infeasible => "infeasible",
             Self::NotConverged => "not_converged",
             Self::Setup => "setup_failed",
+            Self::Implausible => "implausible",
         }
     }
 }

@@ -5,6 +5,7 @@
 //! muscle forces as `<stem>_muscle_forces.sto`; the knee loads of the inverse dynamics
 //! (`<stem>_knee_loads.csv` / `.sto`) and the device estimator's input stream (`--stream`).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -17,6 +18,7 @@ use genu_host::msk::newton_euler::KneeLoads;
 use genu_host::msk::static_opt::StaticOptConfig;
 use serde::Serialize;
 
+use crate::exit::{Exit, fail};
 use crate::kinematics::{KneeChoice, knee_model};
 use crate::output::{self, Columns, Outputs, Time};
 
@@ -416,6 +418,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
     let forces = run_pipeline(&trial_path, args.knee, &args.model, &osim)?;
     let d = &forces.trial.dynamics;
     let mass_kg = args.model.mass_kg;
+    no_result(&forces)?;
 
     let span = (d.stance.end_s - d.stance.start_s).max(f64::MIN_POSITIVE);
     let stance_pct = |t: f64, in_stance: bool| {
@@ -508,7 +511,8 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         stance_start_s: d.stance.start_s,
     };
     if args.json {
-        return output::print_json(&summary);
+        output::print_json(&summary)?;
+        return partial(&forces);
     }
     println!(
         "{} frames, stance {:.3}-{:.3} s on plate {} ({} frames)",
@@ -544,5 +548,52 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
     if let Some(s) = &args.stream {
         println!("-> {}", s.display());
     }
-    Ok(())
+    partial(&forces)
+}
+
+/// Why a run is not a result: no stance frame solved (exit 6, nothing written), with the count
+/// per failure and the first failure's words.
+pub fn no_result(run: &ForcesRun) -> Result<()> {
+    let c = &run.contact;
+    if c.frames_solved() > 0 {
+        return Ok(());
+    }
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    for f in &c.frames {
+        if let Err(e) = &f.outcome {
+            *counts.entry(e.status()).or_default() += 1;
+        }
+    }
+    let counts: Vec<String> = counts.iter().map(|(s, n)| format!("{n} {s}")).collect();
+    let first = c
+        .frames
+        .iter()
+        .find_map(|f| f.outcome.as_ref().err())
+        .map_or_else(String::new, |e| format!("; the first: {e}"));
+    Err(fail(
+        Exit::NoResult,
+        format_args!(
+            "no stance frame solved ({} frames: {}){first}",
+            c.frames.len(),
+            counts.join(", ")
+        ),
+    ))
+}
+
+/// A run whose outputs were written but where some stance frames failed: exit 5, counted.
+pub fn partial(run: &ForcesRun) -> Result<()> {
+    let c = &run.contact;
+    let failed = c.frames.len() - c.frames_solved();
+    if failed == 0 {
+        return Ok(());
+    }
+    Err(fail(
+        Exit::Partial,
+        format_args!(
+            "{failed} of {} stance frames failed (their status is in the CSV; the peaks are \
+             over the {} solved, failed frames bridged)",
+            c.frames.len(),
+            c.frames_solved()
+        ),
+    ))
 }

@@ -88,6 +88,11 @@ pub struct KinematicsArgs {
     side: Side,
 }
 
+/// A goniometer whose reading spans less than this over a trial is taken as absent or stuck:
+/// knee flexion moves by some 60° in a gait cycle and by more in a squat, and a working
+/// goniometer's noise alone exceeds 0.1°.
+const GONIOMETER_MIN_SPAN_DEG: f64 = 0.1;
+
 fn pearson(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len() as f64;
     let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
@@ -288,8 +293,22 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
             bail!("{}: no rows at the trial's frame times", path.display());
         }
         let peak = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
-        summary.goniometer_r = Some(pearson(&ours, &gon));
-        summary.peak_flexion_error_deg = Some(peak(&ours) - peak(&gon));
+        let low = |v: &[f64]| v.iter().copied().fold(f64::MAX, f64::min);
+        let span_deg = peak(&gon) - low(&gon);
+        if span_deg < GONIOMETER_MIN_SPAN_DEG {
+            // An absent (all-zero) or stuck goniometer: nothing to compare with.
+            eprintln!(
+                "warning: {}: the goniometer (GON) is constant over the trial ({:.3}° span over \
+                 {} rows, at {:.3}°): absent or stuck; no flexion comparison",
+                path.display(),
+                span_deg,
+                gon.len(),
+                gon[0]
+            );
+        } else {
+            summary.goniometer_r = Some(pearson(&ours, &gon));
+            summary.peak_flexion_error_deg = Some(peak(&ours) - peak(&gon));
+        }
     }
     outputs.commit()?;
     if args.json {

@@ -12,12 +12,12 @@ use anyhow::{Context, Result};
 use genu_host::io::implant::{body_weight_n, read_implant_csv};
 use genu_host::msk::gait::StanceCurve;
 use genu_host::msk::validate::{
-    Agreement, COMPARTMENTS, CompartmentAgreement, compartments, implant_curves,
+    Agreement, COMPARTMENTS, CompartmentAgreement, agreement, compartments, implant_curves,
 };
 use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
 use serde::Serialize;
 
-use crate::exit::{Exit, WithExit};
+use crate::exit::{Exit, WithExit, fail};
 use crate::forces::{
     CompartmentPeaks, ContactSummary, DEFAULT_TRIAL, ModelArgs, plan_forces, run_pipeline,
     write_forces,
@@ -83,11 +83,16 @@ impl From<&Agreement> for AgreementJson {
 #[derive(Debug, Clone, Serialize)]
 struct ModelJson {
     frames: usize,
+    /// Points the agreement was computed on (the 101 points of the stance curve, or the solved
+    /// frames); `null` without an agreement.
+    frames_scored: Option<usize>,
     frames_solved: usize,
     lateral: Option<AgreementJson>,
     max_equilibrium_residual: f64,
     medial: Option<AgreementJson>,
     peaks: Option<CompartmentPeaks>,
+    /// `stance_curve` or `solved_frames`; `null` without an agreement.
+    scored_on: Option<&'static str>,
     total: Option<AgreementJson>,
 }
 
@@ -95,12 +100,22 @@ impl ModelJson {
     fn new(c: &ContactSummary, a: Option<&CompartmentAgreement>) -> Self {
         Self {
             frames: c.frames,
+            frames_scored: None,
             frames_solved: c.frames_solved,
             lateral: a.map(|a| (&a.lateral).into()),
             max_equilibrium_residual: c.max_equilibrium_residual,
             medial: a.map(|a| (&a.medial).into()),
             peaks: a.and(c.peaks),
+            scored_on: None,
             total: a.map(|a| (&a.total).into()),
+        }
+    }
+
+    fn scored(self, points: usize, on: &'static str) -> Self {
+        Self {
+            frames_scored: Some(points),
+            scored_on: Some(on),
+            ..self
         }
     }
 }
@@ -231,6 +246,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     let mut peaks: Vec<(&'static str, [genu_host::msk::gait::Peaks; 3])> = Vec::new();
     let mut table_rows = Vec::new();
     let mut written = Vec::new();
+    let mut incomplete = Vec::new();
     for knee in knees {
         let name = knee.name();
         let forces = run_pipeline(&trial, knee, &args.model, &osim)?;
@@ -251,18 +267,36 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         let c = ContactSummary::of(&forces, mass_kg);
         // Failed frames are never filled in: without solved frames over the whole stance there
         // is no curve to compare, and the model is reported without an agreement.
+        let (solved, frames) = (forces.contact.frames_solved(), forces.contact.frames.len());
+        if solved < frames {
+            incomplete.push(format!("{name} {solved}/{frames}"));
+        }
         let predicted = match forces.contact.stance_curves(stance) {
             Ok(p) => p,
             Err(e) => {
-                eprintln!(
-                    "warning: {name}: no agreement: {}/{} stance frames solved ({e})",
-                    forces.contact.frames_solved(),
-                    forces.contact.frames.len()
-                );
-                summary.insert(
-                    name.to_owned(),
-                    Entry::Model(Box::new(ModelJson::new(&c, None))),
-                );
+                // The solved frames do not span the stance: scored on those frames alone.
+                let scored = on_solved_frames(&forces, &measured, mass_kg);
+                let entry = match &scored {
+                    Some((a, n)) => {
+                        eprintln!(
+                            "warning: {name}: {solved}/{frames} stance frames solved ({e}): \
+                             RMSE and R² over the {n} solved frames only, no peaks"
+                        );
+                        for (compartment, x) in
+                            COMPARTMENTS.iter().zip([a.medial, a.lateral, a.total])
+                        {
+                            table_rows.push((name, *compartment, x));
+                        }
+                        ModelJson::new(&c, Some(a)).scored(*n, "solved_frames")
+                    }
+                    None => {
+                        eprintln!(
+                            "warning: {name}: no agreement: {solved}/{frames} stance frames solved ({e})"
+                        );
+                        ModelJson::new(&c, None)
+                    }
+                };
+                summary.insert(name.to_owned(), Entry::Model(Box::new(entry)));
                 continue;
             }
         };
@@ -285,7 +319,9 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         }
         summary.insert(
             name.to_owned(),
-            Entry::Model(Box::new(ModelJson::new(&c, Some(&a)))),
+            Entry::Model(Box::new(
+                ModelJson::new(&c, Some(&a)).scored(percent().len(), "stance_curve"),
+            )),
         );
         for (compartment, x) in COMPARTMENTS.iter().zip([a.medial, a.lateral, a.total]) {
             table_rows.push((name, *compartment, x));
@@ -335,8 +371,28 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     written.push(csv);
     outputs.commit()?;
 
+    let outcome = if incomplete.is_empty() {
+        Ok(())
+    } else if table_rows.is_empty() {
+        Err(fail(
+            Exit::NoResult,
+            format_args!(
+                "no model could be scored (stance frames solved: {})",
+                incomplete.join(", ")
+            ),
+        ))
+    } else {
+        Err(fail(
+            Exit::Partial,
+            format_args!(
+                "stance frames failed (solved: {}); see the warnings for how each was scored",
+                incomplete.join(", ")
+            ),
+        ))
+    };
     if args.json {
-        return output::print_json(&summary);
+        output::print_json(&summary)?;
+        return outcome;
     }
     println!(
         "{}: {} kg ({bw:.1} N); RMSE and peak errors over stance against {}",
@@ -353,5 +409,61 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     for p in &written {
         println!("-> {}", p.display());
     }
-    Ok(())
+    outcome
+}
+
+/// The agreement over the solved stance frames alone: each solved frame's forces against the
+/// measured curve at its % stance (linear between the 1 % points); RMSE and R² only, the peak
+/// errors NaN (the frames need not hold the peaks). `None` with fewer than 3 solved frames.
+fn on_solved_frames(
+    run: &genu_host::msk::forces::contact::ForcesRun,
+    measured: &[StanceCurve; 3],
+    mass_kg: f64,
+) -> Option<(CompartmentAgreement, usize)> {
+    let mut predicted: [Vec<f64>; 3] = Default::default();
+    let mut at: [Vec<f64>; 3] = Default::default();
+    for (f, s) in run.contact.solved() {
+        let pct = f.stance_pct;
+        if !(0.0..=100.0).contains(&pct) {
+            continue;
+        }
+        for (i, value) in [s.medial_n, s.lateral_n, s.total_n()]
+            .into_iter()
+            .enumerate()
+        {
+            let curve = &measured[i].values;
+            let k = (pct.floor() as usize).min(curve.len().saturating_sub(2));
+            let frac = pct - k as f64;
+            let (a, b) = (curve.get(k)?, curve.get(k + 1)?);
+            predicted[i].push(value);
+            at[i].push(a + frac * (b - a));
+        }
+    }
+    let n = predicted[0].len();
+    if n < 3 {
+        return None;
+    }
+    let curve = |values: &Vec<f64>| StanceCurve {
+        values: values.clone(),
+        duration_s: measured[0].duration_s,
+    };
+    let score = |i: usize| {
+        agreement(&curve(&predicted[i]), &curve(&at[i]), mass_kg)
+            .ok()
+            .map(|a| Agreement {
+                pk1_error_pct: f64::NAN,
+                pk2_error_pct: f64::NAN,
+                pk1_error_n: f64::NAN,
+                pk2_error_n: f64::NAN,
+                ..a
+            })
+    };
+    Some((
+        CompartmentAgreement {
+            medial: score(0)?,
+            lateral: score(1)?,
+            total: score(2)?,
+        },
+        n,
+    ))
 }

@@ -45,6 +45,14 @@
 //! # Failed frames
 //! A frame whose static optimisation fails keeps its `Err` (with the frame number), nothing is
 //! filled in, and the next frames are solved.
+//!
+//! # Physically impossible solutions
+//! A solution is refused as `implausible` (not `solved`) when a compartment's contact force
+//! exceeds [`CONTACT_FORCE_MAX_BW`] body weights or a muscle's force exceeds
+//! [`MUSCLE_FORCE_MAX_RATIO`] times its max isometric force: limits far above anything
+//! measured or physiological, so that only a broken model or input reaches them (e.g. a model
+//! without its quadriceps, whose knee extension the contact rows then carry). The limits
+//! come from the literature, not from any trial's measured forces.
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -63,9 +71,24 @@ use crate::msk::segment::Q;
 use crate::msk::segment_inertia::dumas2007;
 use crate::msk::stance::Stance;
 use crate::msk::static_opt::{
-    FrameInput, MultiplierRow, Role, StaticOptConfig, StaticOptError, StaticOptimisation,
+    FrameError, FrameFailure, FrameInput, MultiplierRow, Role, StaticOptConfig, StaticOptError,
+    StaticOptimisation,
 };
 use crate::msk::{MskError, inertia};
+
+/// The largest plausible compressive or tensile contact force of one compartment, in body
+/// weights. In-vivo instrumented knee implants measure about 2.5–3.5 BW total in walking and
+/// stairs and up to 4–5 BW in jogging (Kutzner et al. 2010, J Biomech 43:2164; Bergmann et
+/// al. 2014, PLoS ONE 9:e86035); 10 BW on one compartment is twice the largest of them.
+pub const CONTACT_FORCE_MAX_BW: f64 = 10.0;
+
+/// The largest plausible muscle force as a multiple of the model's max isometric force `F₀`:
+/// the eccentric plateau of the force–velocity relation, about 1.8 F₀ (Katz 1939, J Physiol
+/// 96:45), times the spread of the specific tension that the models' `F₀` come from (PCSA ×
+/// 25–61 N/cm² across studies, about 2×; Buchanan 1995, J Biomech 28:1077; Zajac 1989), rounded
+/// up: 4. The static optimisation bounds no muscle by default (Moissenet 2014), so a frame may
+/// use a muscle beyond `F₀`; beyond 4 F₀ no muscle can pull.
+pub const MUSCLE_FORCE_MAX_RATIO: f64 = 4.0;
 
 /// The dynamic segments (thigh, shank, foot): model segments 1..4.
 pub const DYNAMIC_SEGMENTS: std::ops::Range<usize> = 1..4;
@@ -338,6 +361,33 @@ fn normals_tibia(model: &Model, q: &DVector<f64>) -> Result<[Vector3<f64>; 2], M
     Ok(normals)
 }
 
+/// `Err(why)` when a solution is physically impossible (module docs).
+fn plausible(s: &ContactSolution, muscles: &MuscleSet, body_weight_n: f64) -> Result<(), String> {
+    let limit_n = CONTACT_FORCE_MAX_BW * body_weight_n;
+    for (name, f) in [("medial", s.medial_n), ("lateral", s.lateral_n)] {
+        if f.abs() > limit_n {
+            return Err(format!(
+                "gives a {name} contact force of {:.0} N = {:.0} BW, beyond the plausible \
+                 {CONTACT_FORCE_MAX_BW} BW: physically impossible (a muscle missing from the model?)",
+                f,
+                f / body_weight_n
+            ));
+        }
+    }
+    for (&f, unit) in s.muscle_forces_n.iter().zip(&muscles.units) {
+        let f_max = unit.max_isometric_force_n;
+        if f > MUSCLE_FORCE_MAX_RATIO * f_max {
+            return Err(format!(
+                "gives {} a force of {f:.0} N, {:.1} times its max isometric force {f_max:.0} N \
+                 (plausible: up to {MUSCLE_FORCE_MAX_RATIO}): physically impossible",
+                unit.name,
+                f / f_max
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Solves the static optimisation of every stance frame of `run` (module docs);
 /// `progress(done)` after each frame.
 pub fn contact_forces(
@@ -391,6 +441,21 @@ pub fn contact_forces(
                 equilibrium_residual: s.equilibrium_residual,
                 iterations: s.iterations,
             }
+        });
+        let outcome = outcome.and_then(|s| {
+            plausible(
+                &s,
+                muscles,
+                crate::io::implant::body_weight_n(options.body_mass_kg),
+            )
+            .map(|()| s)
+            .map_err(|reason| {
+                StaticOptError::Frame(FrameError {
+                    frame: *frame,
+                    kind: FrameFailure::Implausible,
+                    reason,
+                })
+            })
         });
         let time_s = run.trial.frame_time_s(*frame);
         frames.push(ContactFrame {
