@@ -396,3 +396,158 @@ fn validate_checks_every_knee_before_the_first_model_runs() {
     assert!(stderr(&run).contains("--trajectory"), "{}", stderr(&run));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+/// JW og3 and the gait2392 model, or `None` (skipped loudly) without the data directory.
+fn jw() -> Option<(PathBuf, PathBuf, PathBuf)> {
+    Some((
+        genu_host::io::data::require("cli_robustness", "gc4-jw/jw_ngait_og3.c3d")?,
+        genu_host::io::data::require("cli_robustness", "gc4-jw/jw_ngait_og3_knee_forces.csv")?,
+        genu_host::io::data::require("cli_robustness", "gait2392/gait2392_thelen2003muscle.osim")?,
+    ))
+}
+
+/// Item 5: a run that solves no frame says why and exits 6, writing nothing (on main: exit 0
+/// and `pk1 NaN BW at null%`).
+#[test]
+fn forces_with_no_solved_frame_says_why_and_fails() {
+    if jw().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = genu()
+        .args([
+            "forces",
+            "--mass-kg",
+            "1e9",
+            "--allow-implausible-mass",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(code(&run), Some(6), "{}", stderr(&run));
+    let err = stderr(&run);
+    assert!(
+        err.contains("no stance frame solved (87 frames: 87 "),
+        "{err}"
+    );
+    assert!(!String::from_utf8_lossy(&run.stdout).contains("NaN"));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+/// Item 5: `validate --knee spp-mechanism` solves part of the stance: it is scored on the
+/// solved frames with their count, and the run exits 5 (on main: no metric, a header-only
+/// CSV, exit 0).
+#[test]
+fn validate_scores_a_partial_run_on_its_solved_frames() {
+    if jw().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = genu()
+        .args(["validate", "--knee", "spp-mechanism", "--json", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(code(&run), Some(5), "{}", stderr(&run));
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let m = &json["spp-mechanism"];
+    let solved = m["frames_solved"].as_u64().unwrap();
+    assert!(solved > 2 && solved < 87, "{m}");
+    assert_eq!(m["frames_scored"], solved);
+    assert_eq!(m["scored_on"], "solved_frames");
+    for c in ["medial", "lateral", "total"] {
+        assert!(m[c]["rmse_n"].as_f64().is_some_and(f64::is_finite), "{m}");
+        assert!(m[c]["pk1_error_n"].is_null(), "{m}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("jw_ngait_og3_validation.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+}
+
+/// Item 7: without the four quadriceps the contact rows carry the knee extension; those
+/// frames are refused as `implausible`, never `solved` at hundreds of body weights (on main:
+/// 890 kN = 1360 BW marked solved).
+#[test]
+fn forces_without_the_quadriceps_are_flagged_not_solved() {
+    let Some((_, _, osim)) = jw() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = std::fs::read_to_string(&osim).unwrap();
+    for name in ["rect_fem_r", "vas_med_r", "vas_int_r", "vas_lat_r"] {
+        let open = format!("<Thelen2003Muscle name=\"{name}\">");
+        let start = text.find(&open).unwrap();
+        let end = start + text[start..].find("</Thelen2003Muscle>").unwrap();
+        text.replace_range(start..end + "</Thelen2003Muscle>".len(), "");
+    }
+    let cut = dir.path().join("no-quadriceps.osim");
+    std::fs::write(&cut, text).unwrap();
+    let out = dir.path().join("out");
+    let run = genu()
+        .args(["forces", "--json", "--osim"])
+        .arg(&cut)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(matches!(code(&run), Some(5 | 6)), "{}", stderr(&run));
+    let csv = std::fs::read_to_string(out.join("jw_ngait_og3_forces.csv")).unwrap_or_default();
+    let mut implausible = 0;
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let status = cells[11];
+        implausible += usize::from(status == "implausible");
+        if status == "solved" {
+            for bw in &cells[5..7] {
+                let bw: f64 = bw.parse().unwrap();
+                assert!(bw.abs() <= 10.0, "solved at {bw} BW: {line}");
+            }
+        }
+    }
+    assert!(implausible > 0 || code(&run) == Some(6), "{}", stderr(&run));
+    assert!(
+        stderr(&run).contains("physically impossible"),
+        "{}",
+        stderr(&run)
+    );
+}
+
+/// Item 8: an all-zero goniometer is said to be absent and not compared (on main:
+/// `peak_flexion_error_deg` 69.6 without a word).
+#[test]
+fn kinematics_says_when_the_goniometer_is_constant() {
+    let Some((trial, implant, _)) = jw() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(&implant).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let gon = header.split(',').position(|c| c == "GON").unwrap();
+    let mut zeroed = format!("{header}\n");
+    for line in lines {
+        let mut cells: Vec<&str> = line.split(',').collect();
+        if cells.len() > gon {
+            cells[gon] = "0.000000";
+        }
+        zeroed.push_str(&cells.join(","));
+        zeroed.push('\n');
+    }
+    let copy = dir.path().join("no-goniometer.csv");
+    std::fs::write(&copy, zeroed).unwrap();
+    let run = genu()
+        .args(["kinematics", "--json", "--implant-forces"])
+        .arg(&copy)
+        .arg(&trial)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(code(&run), Some(0), "{}", stderr(&run));
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert!(json.get("peak_flexion_error_deg").is_none(), "{json}");
+    assert!(json.get("goniometer_r").is_none(), "{json}");
+    assert!(
+        stderr(&run).contains("goniometer (GON) is constant"),
+        "{}",
+        stderr(&run)
+    );
+}

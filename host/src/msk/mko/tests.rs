@@ -321,3 +321,17 @@ fn marker_weights_shape_the_objective() {
     // Nothing changed by the rejected calls.
     assert_eq!(model.markers()[idx].weight.to_bits(), 1000.0f64.to_bits());
 }
+
+/// Issue 18 item 6: a Newton solve stopped at its cap is not solved (it was counted in
+/// `frames_solved` and used by the inverse dynamics), though its residuals are still reported.
+#[test]
+fn a_frame_not_converged_is_not_solved_but_has_coordinates() {
+    assert!(!FrameStatus::NotConverged.is_solved());
+    assert!(FrameStatus::NotConverged.has_coordinates());
+    for s in [FrameStatus::Converged, FrameStatus::FlexionNotConverged] {
+        assert!(s.is_solved() && s.has_coordinates());
+    }
+    for s in [FrameStatus::Underdetermined, FrameStatus::Singular] {
+        assert!(!s.is_solved() && !s.has_coordinates());
+    }
+}
