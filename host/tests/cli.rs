@@ -56,7 +56,8 @@ fn a_corrupt_file_fails_with_its_name_and_no_panic() {
     let path = dir.path().join("broken.c3d");
     std::fs::write(&path, [0x02u8, 0x50, 0x00, 0x01, 0x02]).unwrap();
     let out = genu().arg("inspect").arg(&path).output().unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    // Exit 3: bad input (the README's exit codes).
+    assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("broken.c3d") && err.starts_with("genu: error:"),

@@ -37,7 +37,7 @@
 
 use std::path::{Path, PathBuf};
 
-use genu_core::config::{CONFIG_FORMAT_VERSION, ConfigError, DeviceConfig, Limits};
+use genu_core::config::{CONFIG_FORMAT_VERSION, ConfigError, DeviceConfig, Limits, encoded_len};
 use genu_core::contact::{Cubic, PointPath, Trajectory};
 use genu_core::reduced::{MuscleGroup, PRIOR_TERMS, ReducedModel};
 use serde::{Deserialize, Serialize};
@@ -377,10 +377,32 @@ pub fn read<const K: usize>(path: &Path) -> Result<DeviceConfig<K>, DeviceConfig
         view.to_config(path)
     } else {
         let bytes = std::fs::read(path).map_err(io)?;
-        DeviceConfig::from_bytes(&bytes).map_err(|source| DeviceConfigError::Rejected {
+        let rejected = |source| DeviceConfigError::Rejected {
             path: path.to_path_buf(),
             source,
-        })
+        };
+        crc_first(&bytes).map_err(rejected)?;
+        DeviceConfig::from_bytes(&bytes).map_err(rejected)
+    }
+}
+
+/// The record's own CRC, checked before its header is believed: a record whose length is that
+/// of some group count (`encoded_len(g)`) but whose CRC-32 fails is reported as a CRC failure,
+/// not by whatever its corrupted header says (e.g. another group count). Other lengths are
+/// left to the decoder (truncated, or not a record).
+fn crc_first(bytes: &[u8]) -> Result<(), ConfigError> {
+    let (base, step) = (encoded_len(0), encoded_len(1) - encoded_len(0));
+    let n = bytes.len();
+    if n < base + step || (n - base) % step != 0 {
+        return Ok(());
+    }
+    let (body, tail) = bytes.split_at(n - 4);
+    let stored = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
+    let computed = genu_core::wire::CRC.checksum(body);
+    if stored == computed {
+        Ok(())
+    } else {
+        Err(ConfigError::Crc { stored, computed })
     }
 }
 
@@ -436,6 +458,36 @@ mod tests {
         assert!(text.contains("format = \"genu-device-config\""), "{text}");
         assert!(text.contains("name = \"vasti\""), "{text}");
         assert!(text.contains("activation-max = 3.0"), "{text}");
+    }
+
+    /// Issue 18 item 15: a flipped header byte (here the group count) is a CRC failure, not
+    /// "11 muscle groups, this build expects 10": the CRC is checked first.
+    #[test]
+    fn a_flipped_header_byte_is_a_crc_failure() {
+        let dir = tempfile::tempdir().unwrap();
+        let bin = dir.path().join("device.cfg");
+        write(&bin, &stand_in::config(700.0), None).unwrap();
+        let good = std::fs::read(&bin).unwrap();
+        for offset in 0..12 {
+            let mut bytes = good.clone();
+            bytes[offset] ^= 1;
+            std::fs::write(&bin, &bytes).unwrap();
+            let e = read::<DEFAULT_GROUPS>(&bin).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    DeviceConfigError::Rejected {
+                        source: ConfigError::Crc { .. },
+                        ..
+                    }
+                ),
+                "byte {offset}: {e}"
+            );
+        }
+        // A truncated record is still reported by its length.
+        std::fs::write(&bin, &good[..good.len() - 7]).unwrap();
+        let e = read::<DEFAULT_GROUPS>(&bin).unwrap_err().to_string();
+        assert!(!e.contains("CRC"), "{e}");
     }
 
     #[test]

@@ -340,7 +340,7 @@ fn run_c3dio(path: &Path, bytes: &[u8]) -> Result<c3dio::C3d, C3dError> {
                 .unwrap_or_else(|| "unknown panic".to_string());
             Err(C3dError::Corrupt {
                 path,
-                reason: format!("the c3dio parser panicked: {message}"),
+                reason: decoder_panic_reason(&message),
             })
         }
     }
@@ -374,8 +374,17 @@ fn from_c3dio(path: PathBuf, e: c3dio::C3dParseError) -> C3dError {
         E::InvalidData(param, expected) => C3dError::Corrupt {
             path,
             reason: format!(
-                "a parameter with dimensions {:?} is not a valid {expected}",
-                param.dimensions
+                "a parameter of dimensions {} is not a valid {expected}",
+                if param.dimensions.is_empty() {
+                    "(scalar)".to_owned()
+                } else {
+                    param
+                        .dimensions
+                        .iter()
+                        .map(ToString::to_string)
+                        .collect::<Vec<_>>()
+                        .join("×")
+                }
             ),
         },
         E::AnalogOffsetScaleMismatch => parameter(
@@ -388,10 +397,33 @@ fn from_c3dio(path: PathBuf, e: c3dio::C3dParseError) -> C3dError {
             "OFFSET",
             "has fewer entries than ANALOG:USED".to_string(),
         ),
-        other => C3dError::Corrupt {
+        _ => C3dError::Corrupt {
             path,
-            reason: format!("c3dio: {other:?}"),
+            reason: "the data section cannot be decoded with the file's header and parameters"
+                .to_owned(),
         },
+    }
+}
+
+/// A panic of the data-section decoder in words, without its internals: the parameter it
+/// missed when its message names one (`ParameterNotFound("GROUP", "NAME")`), else what kind of
+/// inconsistency it met.
+fn decoder_panic_reason(message: &str) -> String {
+    if let Some(rest) = message.split("ParameterNotFound(").nth(1) {
+        let names: Vec<&str> = rest.split('"').skip(1).step_by(2).take(2).collect();
+        if let [group, name] = names[..] {
+            return format!(
+                "parameter {group}:{name} is missing or unreadable (the parameter section is \
+                 corrupt)"
+            );
+        }
+    }
+    if message.contains("out of bounds") || message.contains("out of range") {
+        "a parameter's declared size does not match the data it describes (the parameter or \
+         data section is corrupt)"
+            .to_owned()
+    } else {
+        "the data section cannot be decoded with the file's header and parameters".to_owned()
     }
 }
 
@@ -464,7 +496,7 @@ fn markers(
         return Err(C3dError::Corrupt {
             path: path.to_path_buf(),
             reason: format!(
-                "c3dio read {} frames of {} points, the file declares {frames} of {count}",
+                "the data section holds {} frames of {} points, the header and parameters declare {frames} of {count}",
                 points.rows(),
                 points.cols()
             ),
@@ -523,7 +555,7 @@ fn analog(parsed: &Parsed<'_>, warnings: &mut Vec<String>) -> Result<Analog, C3d
         return Err(C3dError::Corrupt {
             path: path.to_path_buf(),
             reason: format!(
-                "c3dio read {} analog samples per channel, the file declares {frames} frames × {per_frame}",
+                "the data section holds {} analog samples per channel, the header declares {frames} frames × {per_frame}",
                 grid.rows()
             ),
         });
