@@ -17,8 +17,9 @@
 //!    `p_F = femur_to_tibia⁻¹ · p_T` (only the query points move; the BVHs never change), and its
 //!    signed distance `d` to the femur is found: positive in a gap, negative in penetration (the
 //!    femur's normals point out of the bone, towards the tibia).
-//! 2. Vertices with `|d| > max-distance-m` are out of range. `d_min` is the smallest `d` in range;
-//!    `penetration` is `d_min < 0`.
+//! 2. Vertices with `d > max-distance-m` (a gap) are out of range; penetration is never out of
+//!    range, however deep (it is searched without the bound when it reaches it). `d_min` is the
+//!    smallest `d` in range, the true signed minimum distance; `penetration` is `d_min < 0`.
 //! 3. The proximity region is `d ≤ τ`, with `τ = d_min + relative-m` or `τ = threshold-m`.
 //! 4. Its weighted centroid `Σ wᵢ pᵢ / Σ wᵢ`, `wᵢ = Aᵢ φ(dᵢ)` (`Aᵢ` one third of the adjacent
 //!    triangle areas, `φ` per [`Weighting`]), is projected onto the tibial surface (closest
@@ -378,7 +379,25 @@ impl ContactModel {
                 closest_m,
             }
         };
-        let d_min = near.iter().map(|n| n.d_m).fold(f64::INFINITY, f64::min);
+        let mut d_min = near.iter().map(|n| n.d_m).fold(f64::INFINITY, f64::min);
+        if d_min <= -cfg.max_distance_m * (1.0 - 1e-9) {
+            // Penetration reaches the search bound: deeper vertices were cut off by it. Only
+            // gaps are out of range, so search without the bound (this rare frame only).
+            near.clear();
+            for v in self.vertices(c) {
+                let q = tibia_to_femur * v.p_m;
+                if let Some(hit) = self.femur.closest([q.x, q.y, q.z])
+                    && hit.signed_distance_m <= cfg.max_distance_m
+                {
+                    near.push(Near {
+                        p_m: v.p_m,
+                        area_m2: v.area_m2,
+                        d_m: hit.signed_distance_m,
+                    });
+                }
+            }
+            d_min = near.iter().map(|n| n.d_m).fold(f64::INFINITY, f64::min);
+        }
         if !d_min.is_finite() {
             return Err(empty());
         }

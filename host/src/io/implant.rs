@@ -41,6 +41,12 @@ pub const LATERAL_SHARE: [f64; 4] = [0.0317, 0.0129, 0.9613, 0.9789];
 /// Gravitational acceleration used to express forces in body weights, m/s².
 pub const GRAVITY_M_S2: f64 = 9.81;
 
+/// The largest plausible reading of one load cell (lbf): 10 000 lbf = 44.5 kN, some 60 body
+/// weights of a 75 kg subject on one cell, far beyond any load a knee carries (in-vivo tibial
+/// forces peak at 2–5 BW: Kutzner et al. 2010, J Biomech 43:2164; Bergmann et al. 2014, PLoS
+/// ONE 9:e86035). A larger value is a corrupt file or a wrong unit, not a measurement.
+pub const CELL_MAX_LBF: f64 = 10_000.0;
+
 /// The header line, field by field.
 pub const HEADER: [&str; 7] = ["Time(sec)", "PM", "AM", "AL", "PL", "GON", "GRFz"];
 
@@ -92,6 +98,37 @@ pub enum ImplantError {
         column: &'static str,
         /// The offending text.
         field: String,
+    },
+    /// A load cell's value is beyond [`CELL_MAX_LBF`].
+    #[error(
+        "{}: line {line}: column {column}: {value} lbf is beyond the plausible ±{} lbf of a load cell",
+        path.display(),
+        CELL_MAX_LBF
+    )]
+    Implausible {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// Name of the column.
+        column: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// A row's time does not increase on the previous row's.
+    #[error(
+        "{}: line {line}: time {time_s} s does not increase on the previous row's {previous_s} s",
+        path.display()
+    )]
+    TimeNotIncreasing {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// This row's time (s).
+        time_s: f64,
+        /// The previous row's time (s).
+        previous_s: f64,
     },
     /// The file has a header but no data rows.
     #[error("{}: no data rows after the header", path.display())]
@@ -259,7 +296,27 @@ pub fn parse_implant_csv(bytes: &[u8], source: &Path) -> Result<ImplantForces, I
                 })?;
         }
         let [time, pm, am, al, pl, gon, _grf_z] = values;
+        if let Some(&previous_s) = forces.time_s.last()
+            && time <= previous_s
+        {
+            return Err(ImplantError::TimeNotIncreasing {
+                path: path(),
+                line,
+                time_s: time,
+                previous_s,
+            });
+        }
         let cells = [pm, am, al, pl];
+        for (&value, column) in cells.iter().zip(&HEADER[1..5]) {
+            if value.abs() > CELL_MAX_LBF {
+                return Err(ImplantError::Implausible {
+                    path: path(),
+                    line,
+                    column,
+                    value,
+                });
+            }
+        }
         let [medial, lateral, total] = compartment_forces_n(cells);
         forces.time_s.push(time);
         forces.cells_lbf.push(cells);
@@ -290,6 +347,26 @@ mod tests {
 
     fn parse(text: &str) -> Result<ImplantForces, ImplantError> {
         parse_implant_csv(text.as_bytes(), Path::new("mem.csv"))
+    }
+
+    /// Issue 18 item 10: time going backwards and a cell of 1e30 are errors naming the line,
+    /// for every command (`inspect` passed them).
+    #[test]
+    fn backwards_time_and_impossible_cells_are_refused() {
+        let head = "Time(sec),PM,AM,AL,PL,GON,GRFz\n";
+        let row = |t: &str, pm: &str| format!("{t},{pm},1,1,1,10,0\n");
+        let e = parse(&format!("{head}{}{}", row("0.1", "1"), row("0.05", "1")))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 3") && e.contains("does not increase"),
+            "{e}"
+        );
+        let e = parse(&format!("{head}{}{}", row("0.1", "1"), row("0.2", "1e30")))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 3") && e.contains("PM"), "{e}");
+        assert!(parse(&format!("{head}{}{}", row("0.1", "1"), row("0.2", "-400"))).is_ok());
     }
 
     #[test]

@@ -242,6 +242,20 @@ fn penetration_is_flagged_with_finite_weights_and_a_centred_contact() {
     }
 }
 
+/// Issue 18 item 3: penetration deeper than `max-distance-m` (10 mm) is reported at its true
+/// depth, 15 mm here, not clamped to −10 mm.
+#[test]
+fn penetration_deeper_than_the_search_bound_is_reported_at_its_depth() {
+    let (femur, tibia) = two_condyles([0.0, -0.015, -0.020], [0.0, 0.0, 0.020]);
+    let model = ContactModel::new(&femur, &tibia, &ContactConfig::default()).unwrap();
+    let c = model.frame(&pose("deep", Isometry3::identity())).unwrap();
+    let d = c.medial.min_distance_m;
+    assert!(c.medial.penetration);
+    // Within the sphere's faceting (sag R(1 − cos(π/96)) ≈ 0.011 mm).
+    assert!((d + 0.015).abs() < 5e-5, "{d} m, not −0.015 m");
+    assert!(c.medial.tibia_m[0].abs() < 5e-5 && (c.medial.tibia_m[2] + 0.020).abs() < 5e-5);
+}
+
 #[test]
 fn rigidly_moving_the_femur_and_its_pose_together_changes_nothing() {
     let (femur, tibia) = two_condyles([0.0003, 0.0015, -0.0198], [-0.0004, 0.0025, 0.0203]);
