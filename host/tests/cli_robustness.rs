@@ -551,3 +551,43 @@ fn kinematics_says_when_the_goniometer_is_constant() {
         stderr(&run)
     );
 }
+
+/// Item 6: a 5 m glitch of one marker in one frame (after stance) is caught by the velocity
+/// test, left out of that frame and counted (`marker_outliers`); every frame still solves
+/// (on main: a `not_converged` frame at 1095 mm RMS counted as solved).
+#[test]
+fn a_marker_glitch_is_left_out_of_its_frame_and_counted() {
+    let Some((trial, _, _)) = jw() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = std::fs::read(&trial).unwrap();
+    let parsed = genu_host::io::c3d::parse_c3d(&trial, &bytes).unwrap();
+    let points = usize::from(u16::from_le_bytes([bytes[2], bytes[3]]));
+    let analog = usize::from(u16::from_le_bytes([bytes[4], bytes[5]]));
+    let scale = f32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]);
+    assert!(scale < 0.0, "float data");
+    let data = 512 * (usize::from(u16::from_le_bytes([bytes[16], bytes[17]])) - 1);
+    let marker = parsed
+        .markers
+        .labels
+        .iter()
+        .position(|l| l == "RShankLateral")
+        .unwrap();
+    let frame = 250;
+    let at = data + frame * 4 * (4 * points + analog) + 16 * marker;
+    let x = f32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+    bytes[at..at + 4].copy_from_slice(&(x + 5000.0).to_le_bytes());
+    let glitched = dir.path().join("glitch.c3d");
+    std::fs::write(&glitched, &bytes).unwrap();
+    let run = genu()
+        .args(["kinematics", "--json"])
+        .arg(&glitched)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(code(&run), Some(0), "{}", stderr(&run));
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(json["marker_outliers"], 1, "{json}");
+    assert_eq!(json["frames_solved"], json["frames"], "{json}");
+    assert!(stderr(&run).contains("RShankLateral"), "{}", stderr(&run));
+}

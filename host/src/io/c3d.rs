@@ -691,6 +691,29 @@ mod tests {
     /// JW's body weight (66.7 kg, data README).
     const JW_WEIGHT_N: f64 = 66.7 * 9.81;
 
+    /// Issue 18 item 10: a flipped FORCE_PLATFORM:USED that leaves no plates is said, not a
+    /// silent trial without ground reactions.
+    #[test]
+    fn zero_plates_used_against_a_group_that_describes_plates_is_a_warning() {
+        let path = data_or_skip!(JW);
+        let mut bytes = std::fs::read(&path).unwrap();
+        let header = raw::read_header(&bytes).unwrap();
+        let params = raw::read_parameters(&bytes, &header);
+        let used = params.get("FORCE_PLATFORM", "USED").unwrap().offset;
+        bytes[used] = 0;
+        bytes[used + 1] = 0;
+        let trial = parse_c3d(Path::new("flipped.c3d"), &bytes).unwrap();
+        assert!(trial.plates.is_empty());
+        assert!(
+            trial
+                .warnings
+                .iter()
+                .any(|w| w.contains("FORCE_PLATFORM:USED is 0") && w.contains("2 plate(s)")),
+            "{:?}",
+            trial.warnings
+        );
+    }
+
     fn copy_to(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> PathBuf {
         let path = dir.path().join(name);
         std::fs::write(&path, bytes).unwrap();

@@ -91,6 +91,23 @@ pub enum TrcError {
         /// The offending text.
         text: String,
     },
+    /// The file ends in the middle of a row: its last line has no newline and fewer fields
+    /// than a full row (a copy or download cut short), so its last number may be cut too.
+    #[error(
+        "{}: line {line}: the file ends in the middle of this row ({found} of {expected} fields, no \
+         newline after it): truncated?",
+        path.display()
+    )]
+    CutRow {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// Fields found.
+        found: usize,
+        /// Fields of a full row.
+        expected: usize,
+    },
     /// A data row has more values than the markers need.
     #[error(
         "{}: line {line}: {found} fields, more than the {expected} for frame, time and {markers} markers",
@@ -435,12 +452,14 @@ pub fn parse_trc(bytes: &[u8], source: &Path) -> Result<MarkerTable, TrcError> {
 
     // Rows.
     let expected = 2 + 3 * markers;
+    let mut last_row = None;
     for line in lines {
         let (number, text) = line?;
         let row = fields(text);
         if row.is_empty() {
             continue;
         }
+        last_row = Some((number, row.len()));
         if row.len() > expected {
             return Err(TrcError::TooManyFields {
                 path: path(),
@@ -485,6 +504,17 @@ pub fn parse_trc(bytes: &[u8], source: &Path) -> Result<MarkerTable, TrcError> {
                 .positions
                 .push(if present && !gap { p } else { [f64::NAN; 3] });
         }
+    }
+    if let Some((line, found)) = last_row
+        && found < expected
+        && !bytes.ends_with(b"\n")
+    {
+        return Err(TrcError::CutRow {
+            path: path(),
+            line,
+            found,
+            expected,
+        });
     }
     if table.n_frames() != num_frames {
         return Err(TrcError::FrameCount {
@@ -748,6 +778,25 @@ mod tests {
              \n\
              1\t0\t1.5\t-2\t3\tNaN\tNaN\tNaN\n"
         );
+    }
+
+    /// Issue 18 item 10: a file cut in its last row (no final newline, a short row) is an
+    /// error naming the line, not a frame with its last markers missing.
+    #[test]
+    fn a_file_cut_in_its_last_row_is_an_error() {
+        let head = "PathFileType\t4\t(X/Y/Z)\tx.trc\n\
+                    DataRate\tNumFrames\tNumMarkers\tUnits\n\
+                    50\t2\t2\tm\n\
+                    Frame#\tTime\tA\t\t\tB\t\t\n\
+                    \t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\
+                    1\t0\t1\t2\t3\t4\t5\t6\n";
+        let cut = format!("{head}2\t0.01\t1\t2\t3\t4.1");
+        let e = parse_trc(cut.as_bytes(), Path::new("cut.trc"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 7") && e.contains("truncated"), "{e}");
+        // The same short row ended by its newline is a row with a missing marker.
+        assert!(parse_trc(format!("{cut}\n").as_bytes(), Path::new("cut.trc")).is_ok());
     }
 
     #[test]

@@ -30,6 +30,13 @@
 //! re-solved, until the flexion changes by less than [`MkoOptions::flexion_tolerance_rad`]. The
 //! reported constraint residual is evaluated with the points at the final flexion.
 //!
+//! # Marker outliers
+//! Before a frame is solved, each marker is compared with its last accepted position: a jump
+//! faster than [`MARKER_SPEED_MAX_M_S`] (plus [`MARKER_JUMP_SLACK_M`]) over the time between
+//! them is a glitch, and the marker is treated as missing in that frame and counted in
+//! [`Kinematics::marker_outliers`]. After [`OUTLIER_REANCHOR_FRAMES`] rejections in a row the
+//! marker is taken where it now is.
+//!
 //! # Missing markers
 //! A frame with missing markers is solved with the others when the markers and the constraints
 //! still determine every coordinate (`[K_m; K]` has full column rank at the starting `Q`);
@@ -168,6 +175,9 @@ pub struct Kinematics {
     pub frames: Vec<FrameSolution>,
     /// Per frame and marker, `|N_M Q − r_M|` (m); `NaN` when missing or not solved.
     pub marker_residual_m: Vec<Vec<f64>>,
+    /// The markers left out of a frame as outliers (`(frame, model marker)`, see the module
+    /// docs): treated as missing in that frame.
+    pub marker_outliers: Vec<(usize, usize)>,
 }
 
 impl Kinematics {
@@ -257,11 +267,16 @@ pub fn solve_trial(
     let mut frames = Vec::with_capacity(markers.frame_count);
     let mut residuals = Vec::with_capacity(markers.frame_count);
     let mut previous: Option<(DVector<f64>, DVector<f64>)> = None;
+    let mut gate = OutlierGate::new(map.len(), markers.rate_hz);
+    let mut marker_outliers = Vec::new();
     for f in 0..markers.frame_count {
-        let positions: Vec<Option<Vector3<f64>>> = map
+        let mut positions: Vec<Option<Vector3<f64>>> = map
             .iter()
             .map(|&i| markers.get(f, i).map(Vector3::from))
             .collect();
+        for m in gate.filter(f, &mut positions) {
+            marker_outliers.push((f, m));
+        }
         let solution = solve_frame(model, &positions, previous.as_ref(), options)?;
         residuals.push(marker_residuals(model, &solution, &positions)?);
         previous = solution
@@ -275,7 +290,63 @@ pub fn solve_trial(
         marker_names: model.marker_names().iter().map(|s| s.to_string()).collect(),
         frames,
         marker_residual_m: residuals,
+        marker_outliers,
     })
+}
+
+/// The fastest a skin marker moves in human movement (m/s), with a wide margin: the foot peaks
+/// near 6 m/s in walking and 15–20 m/s in sprinting, the hand near 40 m/s in overarm throwing.
+/// A marker that jumps faster than this between two frames is a labelling or
+/// reconstruction glitch, not motion.
+pub const MARKER_SPEED_MAX_M_S: f64 = 50.0;
+
+/// Measurement slack added to the speed bound (m): reconstruction noise is well under 1 mm.
+pub const MARKER_JUMP_SLACK_M: f64 = 0.005;
+
+/// A marker rejected this many frames in a row re-anchors on its new position (the glitch was
+/// the reference, or the marker really moved there, e.g. relabelled).
+pub const OUTLIER_REANCHOR_FRAMES: usize = 10;
+
+/// The velocity test of the module docs: each marker against its last accepted position.
+struct OutlierGate {
+    last: Vec<Option<(usize, Vector3<f64>)>>,
+    rejected_run: Vec<usize>,
+    rate_hz: f64,
+}
+
+impl OutlierGate {
+    fn new(markers: usize, rate_hz: f64) -> Self {
+        Self {
+            last: vec![None; markers],
+            rejected_run: vec![0; markers],
+            rate_hz,
+        }
+    }
+
+    /// Drops (sets missing) the markers of frame `f` that jumped beyond the speed bound from
+    /// their last accepted positions; returns their indices.
+    fn filter(&mut self, f: usize, positions: &mut [Option<Vector3<f64>>]) -> Vec<usize> {
+        let mut dropped = Vec::new();
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return dropped;
+        }
+        for (m, p) in positions.iter_mut().enumerate() {
+            let Some(now) = *p else { continue };
+            if let Some((f0, then)) = self.last[m] {
+                let dt_s = (f - f0) as f64 / self.rate_hz;
+                let bound_m = MARKER_SPEED_MAX_M_S * dt_s + MARKER_JUMP_SLACK_M;
+                if (now - then).norm() > bound_m && self.rejected_run[m] < OUTLIER_REANCHOR_FRAMES {
+                    self.rejected_run[m] += 1;
+                    *p = None;
+                    dropped.push(m);
+                    continue;
+                }
+            }
+            self.rejected_run[m] = 0;
+            self.last[m] = Some((f, now));
+        }
+        dropped
+    }
 }
 
 fn marker_residuals(

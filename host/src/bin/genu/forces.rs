@@ -136,6 +136,7 @@ pub fn run_pipeline(
     })
     .with_context(|| format!("{name} knee"))?;
     bar.finish_and_clear();
+    crate::kinematics::warn_outliers(trial, &run.trial.trial, &run.trial.kinematics);
     for m in &run.leg.skipped {
         eprintln!("warning: {name}: left out of the model: {m}");
     }

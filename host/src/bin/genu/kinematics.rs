@@ -55,6 +55,7 @@ struct KinematicsSummary {
     frames_solved: usize,
     #[serde(skip_serializing_if = "Option::is_none")]
     goniometer_r: Option<f64>,
+    marker_outliers: usize,
     marker_rms_mm_mean: f64,
     max_constraint_residual: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -100,6 +101,39 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
     let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
     let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
     cov / (va * vb).sqrt()
+}
+
+/// Says on stderr which markers were left out of which frames as outliers (the velocity test
+/// of `genu_host::msk::mko`), at most ten of them by name.
+pub fn warn_outliers(
+    path: &Path,
+    trial: &genu_host::io::trial::Trial,
+    k: &genu_host::msk::mko::Kinematics,
+) {
+    let n = k.marker_outliers.len();
+    if n == 0 {
+        return;
+    }
+    let shown: Vec<String> = k
+        .marker_outliers
+        .iter()
+        .take(10)
+        .map(|&(f, m)| {
+            format!(
+                "{} at {:.3} s",
+                k.marker_names.get(m).map_or("?", String::as_str),
+                trial.frame_time_s(f)
+            )
+        })
+        .collect();
+    eprintln!(
+        "warning: {}: {n} marker position(s) jumped faster than {} m/s and were left out of \
+         their frames: {}{}",
+        path.display(),
+        genu_host::msk::mko::MARKER_SPEED_MAX_M_S,
+        shown.join(", "),
+        if n > 10 { ", …" } else { "" }
+    );
 }
 
 /// The model's knee for a `--knee` choice (`--trajectory` only with `pcp`).
@@ -154,6 +188,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     })
     .with_context(|| format!("{}: kinematics failed", args.trial.display()))?;
     bar.finish_and_clear();
+    warn_outliers(&args.trial, &trial, &k);
 
     let nan3 = [f64::NAN; 3];
     let angles: Vec<[[f64; 3]; 3]> =
@@ -265,6 +300,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         frames: total,
         frames_solved: k.frames_solved(),
         goniometer_r: None,
+        marker_outliers: k.marker_outliers.len(),
         marker_rms_mm_mean: finite.iter().sum::<f64>() / finite.len().max(1) as f64 * 1e3,
         max_constraint_residual: k.max_constraint_residual(),
         peak_flexion_error_deg: None,

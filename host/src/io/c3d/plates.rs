@@ -16,6 +16,14 @@ pub(super) fn plates(
     warnings: &mut Vec<String>,
 ) -> Result<Vec<ForcePlate>, C3dError> {
     let group = Group::read(path, params)?;
+    let described = group.types.len().max(group.channel_numbers.len() / 6);
+    if group.used == 0 && described > 0 {
+        // Not silently a trial without ground reactions: the group says otherwise.
+        warnings.push(format!(
+            "FORCE_PLATFORM:USED is 0, but FORCE_PLATFORM:TYPE and CHANNEL describe {described} \
+             plate(s): no ground reaction is read (a corrupt USED?)"
+        ));
+    }
     (0..group.used)
         .map(|k| group.plate(k, analog, length_to_m, warnings))
         .collect()

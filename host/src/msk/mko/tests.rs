@@ -335,3 +335,30 @@ fn a_frame_not_converged_is_not_solved_but_has_coordinates() {
         assert!(!s.is_solved() && !s.has_coordinates());
     }
 }
+
+/// Issue 18 item 6: the velocity test drops a 5 m glitch for its frame only, and a marker that
+/// really moves somewhere else is taken there after [`OUTLIER_REANCHOR_FRAMES`].
+#[test]
+fn the_velocity_test_drops_a_glitch_and_reanchors_a_moved_marker() {
+    let rate_hz = 100.0;
+    let mut gate = OutlierGate::new(2, rate_hz);
+    let mut dropped = Vec::new();
+    for f in 0..40usize {
+        // Marker 0 walks at 1.5 m/s with a 5 m glitch at frame 10; marker 1 jumps 2 m at
+        // frame 20 and stays.
+        let x = 1.5 * f as f64 / rate_hz;
+        let glitch = if f == 10 { 5.0 } else { 0.0 };
+        let moved = if f >= 20 { 2.0 } else { 0.0 };
+        let mut p = vec![
+            Some(Vector3::new(x + glitch, 0.0, 1.0)),
+            Some(Vector3::new(moved, 0.5, 1.0)),
+        ];
+        for m in gate.filter(f, &mut p) {
+            assert!(p[m].is_none());
+            dropped.push((f, m));
+        }
+    }
+    let mut expected = vec![(10, 0)];
+    expected.extend((20..20 + OUTLIER_REANCHOR_FRAMES).map(|f| (f, 1)));
+    assert_eq!(dropped, expected);
+}
