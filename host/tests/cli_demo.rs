@@ -114,7 +114,9 @@ fn demo_on_a_clean_link_answers_everything_and_refuses_a_bad_rate() {
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(
-        stderr.contains("corruption") && stderr.contains("1.5"),
+        stderr.contains("--corruption-percent")
+            && stderr.contains("0–100")
+            && stderr.contains("150"),
         "{stderr}"
     );
 }

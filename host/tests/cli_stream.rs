@@ -59,6 +59,14 @@ fn stream_answers_every_sample_identically_to_the_in_process_estimator(port: &st
         "late",
         "deadline_misses",
         "max_abs_diff_vs_inprocess_n",
+        "answered",
+        "duplicates",
+        "late_answers",
+        "solved",
+        "rejected",
+        "rejected_reasons",
+        "unsolved",
+        "stale",
     ];
     let object = json.as_object().unwrap();
     assert_eq!(object.len(), keys.len(), "{json}");
@@ -72,6 +80,13 @@ fn stream_answers_every_sample_identically_to_the_in_process_estimator(port: &st
         (0.into(), 0.into())
     );
     assert_eq!(json["late"], 0);
+    // Counted by sequence number: the NaN sample is answered and rejected, for its load.
+    assert_eq!(
+        (json["answered"].clone(), json["solved"].clone()),
+        (1500.into(), 1499.into())
+    );
+    assert_eq!(json["rejected"], 1);
+    assert_eq!(json["rejected_reasons"]["non_finite_load"], 1);
     // Same f32 code on both ends of the link.
     assert_eq!(json["max_abs_diff_vs_inprocess_n"].as_f64(), Some(0.0));
 
