@@ -18,7 +18,7 @@
 //!    signed distance `d` to the femur is found: positive in a gap, negative in penetration (the
 //!    femur's normals point out of the bone, towards the tibia).
 //! 2. Vertices with `d > max-distance-m` (a gap) are out of range; penetration is never out of
-//!    range, however deep (it is searched without the bound when it reaches it). `d_min` is the
+//!    range, however deep (searched without the bound once it is deeper than half of it). `d_min` is the
 //!    smallest `d` in range, the true signed minimum distance; `penetration` is `d_min < 0`.
 //! 3. The proximity region is `d ≤ τ`, with `τ = d_min + relative-m` or `τ = threshold-m`.
 //! 4. Its weighted centroid `Σ wᵢ pᵢ / Σ wᵢ`, `wᵢ = Aᵢ φ(dᵢ)` (`Aᵢ` one third of the adjacent
@@ -380,9 +380,11 @@ impl ContactModel {
             }
         };
         let mut d_min = near.iter().map(|n| n.d_m).fold(f64::INFINITY, f64::min);
-        if d_min <= -cfg.max_distance_m * (1.0 - 1e-9) {
-            // Penetration reaches the search bound: deeper vertices were cut off by it. Only
-            // gaps are out of range, so search without the bound (this rare frame only).
+        if d_min < -0.5 * cfg.max_distance_m {
+            // Penetration reaches towards the search bound, so deeper vertices may have been
+            // cut off by it (the depth varies continuously over the surface: a region deeper
+            // than the bound is ringed by vertices between half the bound and the bound). Only
+            // gaps are out of range: search without the bound (such gross frames only).
             near.clear();
             for v in self.vertices(c) {
                 let q = tibia_to_femur * v.p_m;

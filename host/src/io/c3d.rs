@@ -705,10 +705,9 @@ mod tests {
         let trial = parse_c3d(Path::new("flipped.c3d"), &bytes).unwrap();
         assert!(trial.plates.is_empty());
         assert!(
-            trial
-                .warnings
-                .iter()
-                .any(|w| w.contains("FORCE_PLATFORM:USED is 0") && w.contains("2 plate(s)")),
+            trial.warnings.iter().any(
+                |w| w.contains("FORCE_PLATFORM:USED is 0") && w.contains("describe 3 plate(s)")
+            ),
             "{:?}",
             trial.warnings
         );

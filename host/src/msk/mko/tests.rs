@@ -344,11 +344,11 @@ fn the_velocity_test_drops_a_glitch_and_reanchors_a_moved_marker() {
     let mut gate = OutlierGate::new(2, rate_hz);
     let mut dropped = Vec::new();
     for f in 0..40usize {
-        // Marker 0 walks at 1.5 m/s with a 5 m glitch at frame 10; marker 1 jumps 2 m at
-        // frame 20 and stays.
+        // Marker 0 walks at 1.5 m/s with a 5 m glitch at frame 10; marker 1 jumps 20 m at
+        // frame 20 and stays (farther than 50 m/s covers in the re-anchoring frames).
         let x = 1.5 * f as f64 / rate_hz;
         let glitch = if f == 10 { 5.0 } else { 0.0 };
-        let moved = if f >= 20 { 2.0 } else { 0.0 };
+        let moved = if f >= 20 { 20.0 } else { 0.0 };
         let mut p = vec![
             Some(Vector3::new(x + glitch, 0.0, 1.0)),
             Some(Vector3::new(moved, 0.5, 1.0)),
