@@ -71,6 +71,7 @@ pub mod plot;
 pub mod pose;
 pub mod qp_reference;
 pub mod reduce;
+pub mod registration;
 pub mod spp;
 pub mod stance;
 pub mod static_opt;
