@@ -48,7 +48,8 @@ pub const REGENERATE_COMMAND: &str =
 /// The squat postures and how they were made.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SquatSet {
-    /// One posture per [`SQUAT_FLEXION_DEG`], labelled `squat00` … `squat70`.
+    /// One posture per target ([`SQUAT_FLEXION_DEG`] for [`squat_set`]), labelled `squat00` …
+    /// `squat70`.
     pub poses: PoseSequence,
     /// The model file.
     pub model: PathBuf,
@@ -107,6 +108,16 @@ pub fn squat_poses(coordinates: &Path, model: &Path) -> Result<PoseSequence, Pos
 
 /// Derives the squat set from a coordinate table and its model (module docs).
 pub fn squat_set(coordinates: &Path, model_path: &Path) -> Result<SquatSet, PoseError> {
+    squat_set_at(coordinates, model_path, &SQUAT_FLEXION_DEG)
+}
+
+/// The same construction at other flexion angles (deg), labelled `squat<angle>` (e.g. the
+/// registration error study's 0–90° grid).
+pub fn squat_set_at(
+    coordinates: &Path,
+    model_path: &Path,
+    targets_deg: &[f64],
+) -> Result<SquatSet, PoseError> {
     let table = crate::sto::read_sto(coordinates)?;
     let model = crate::osim::read(model_path)?;
     let resolved = resolve(&table, coordinates, &model, model_path, None)?;
@@ -136,7 +147,7 @@ pub fn squat_set(coordinates: &Path, model_path: &Path) -> Result<SquatSet, Pose
         .ok_or_else(|| squat_error("the joint has no rotation driven by a coordinate".into()))?;
     let mut frames = Vec::new();
     let mut extrapolated = Vec::new();
-    for &target in &SQUAT_FLEXION_DEG {
+    for &target in targets_deg {
         let label = format!("squat{target:02.0}");
         let (mut values, time) = if target > flexion[peak] {
             extrapolated.push(label.clone());
