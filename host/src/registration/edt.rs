@@ -13,6 +13,62 @@ pub fn squared_distance(seeds: &[bool], width: usize, height: usize) -> Vec<f64>
     grid
 }
 
+/// For every pixel, the index (`j·width + i`) of the nearest seed (ties: any of them), or
+/// `u32::MAX` when there is no seed: the feature transform that goes with [`squared_distance`].
+pub fn nearest_seed(seeds: &[bool], width: usize, height: usize) -> Vec<u32> {
+    let n = width.max(height);
+    let mut f = vec![0.0; n];
+    let mut d = vec![0.0; n];
+    let mut arg = vec![0usize; n];
+    let mut v = vec![0usize; n];
+    let mut z = vec![0.0; n + 1];
+    let mut dist = vec![0.0; width * height];
+    // Columns: the nearest seed row of each pixel within its column.
+    let mut row_of = vec![u32::MAX; width * height];
+    for i in 0..width {
+        for j in 0..height {
+            f[j] = if seeds[j * width + i] {
+                0.0
+            } else {
+                f64::INFINITY
+            };
+        }
+        transform_1d_arg(
+            &f[..height],
+            &mut d[..height],
+            &mut arg[..height],
+            &mut v,
+            &mut z,
+        );
+        for j in 0..height {
+            dist[j * width + i] = d[j];
+            if d[j].is_finite() {
+                row_of[j * width + i] = arg[j] as u32;
+            }
+        }
+    }
+    // Rows: the nearest column, whose nearest row the first pass found.
+    let mut out = vec![u32::MAX; width * height];
+    for j in 0..height {
+        f[..width].copy_from_slice(&dist[j * width..(j + 1) * width]);
+        transform_1d_arg(
+            &f[..width],
+            &mut d[..width],
+            &mut arg[..width],
+            &mut v,
+            &mut z,
+        );
+        for i in 0..width {
+            if d[i].is_finite() {
+                let col = arg[i];
+                let row = row_of[j * width + col];
+                out[j * width + i] = row * width as u32 + col as u32;
+            }
+        }
+    }
+    out
+}
+
 /// In place: `grid` holds 0 at seeds and `INFINITY` elsewhere (or any sampled function) and
 /// becomes its squared distance transform.
 pub fn squared_distance_of(grid: &mut [f64], width: usize, height: usize) {
@@ -21,12 +77,19 @@ pub fn squared_distance_of(grid: &mut [f64], width: usize, height: usize) {
     let mut d = vec![0.0; n];
     let mut v = vec![0usize; n];
     let mut z = vec![0.0; n + 1];
+    let mut arg = vec![0usize; n];
     // Columns, then rows.
     for i in 0..width {
         for j in 0..height {
             f[j] = grid[j * width + i];
         }
-        transform_1d(&f[..height], &mut d[..height], &mut v, &mut z);
+        transform_1d_arg(
+            &f[..height],
+            &mut d[..height],
+            &mut arg[..height],
+            &mut v,
+            &mut z,
+        );
         for j in 0..height {
             grid[j * width + i] = d[j];
         }
@@ -34,14 +97,20 @@ pub fn squared_distance_of(grid: &mut [f64], width: usize, height: usize) {
     for j in 0..height {
         let row = &mut grid[j * width..(j + 1) * width];
         f[..width].copy_from_slice(row);
-        transform_1d(&f[..width], &mut d[..width], &mut v, &mut z);
+        transform_1d_arg(
+            &f[..width],
+            &mut d[..width],
+            &mut arg[..width],
+            &mut v,
+            &mut z,
+        );
         row.copy_from_slice(&d[..width]);
     }
 }
 
 /// The 1-D squared distance transform `d[q] = min_p (q − p)² + f[p]` (the lower envelope of
-/// parabolas). Infinite samples are skipped.
-fn transform_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+/// parabolas), with the minimising `p` of each `q` in `arg`. Infinite samples are skipped.
+fn transform_1d_arg(f: &[f64], d: &mut [f64], arg: &mut [usize], v: &mut [usize], z: &mut [f64]) {
     let n = f.len();
     let mut k: isize = -1;
     for q in 0..n {
@@ -84,6 +153,7 @@ fn transform_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
         let p = v[k];
         let pf = p as f64;
         *dq = (qf - pf) * (qf - pf) + f[p];
+        arg[q] = p;
     }
 }
 
@@ -103,10 +173,11 @@ mod tests {
                     state = state
                         .wrapping_mul(6364136223846793005)
                         .wrapping_add(1442695040888963407);
-                    (state >> 33) % (5 + trial) == 0
+                    (state >> 33).is_multiple_of(5 + trial)
                 })
                 .collect();
             let got = squared_distance(&seeds, w, h);
+            let nearest = nearest_seed(&seeds, w, h);
             for j in 0..h {
                 for i in 0..w {
                     let mut best = f64::INFINITY;
@@ -120,6 +191,14 @@ mod tests {
                         }
                     }
                     assert_eq!(got[j * w + i], best, "pixel ({i}, {j}) trial {trial}");
+                    // The feature transform names a seed at that distance.
+                    let k = nearest[j * w + i];
+                    if best.is_finite() {
+                        let (ii, jj) = (k as usize % w, k as usize / w);
+                        assert!(seeds[k as usize]);
+                        let d = (i as f64 - ii as f64).powi(2) + (j as f64 - jj as f64).powi(2);
+                        assert_eq!(d, best, "pixel ({i}, {j}) trial {trial}");
+                    }
                 }
             }
         }

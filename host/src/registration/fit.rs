@@ -318,7 +318,8 @@ struct ViewEval {
     matched: usize,
     observed: usize,
     sum_d2: f64,
-    /// Σ w J Jᵀ and Σ w r² of the model → observed term (unnormalised), for the conditioning.
+    /// Σ w J Jᵀ of the model contour's normal motion and Σ w r² of the model → observed term
+    /// (unnormalised), for the conditioning.
     h_raw: Matrix6<f64>,
     rss_raw: f64,
 }
@@ -449,7 +450,7 @@ impl Problem<'_> {
         let mut cost1 = 0.0;
         let mut g1 = Vector6::zeros();
         let mut projected = Vec::with_capacity(frozen.model_m.len());
-        for x in &frozen.model_m {
+        for (x, n) in frozen.model_m.iter().zip(&frozen.normals) {
             let p = rot * x + shift;
             let Some((uv, jp)) = view.camera.project_with_jacobian(&p) else {
                 cost1 += penalty;
@@ -462,12 +463,17 @@ impl Problem<'_> {
             out.sum_d2 += d * d;
             let a = jp.transpose() * nalgebra::Vector2::new(grad[0], grad[1]);
             let r = row(&(p - centre), &a, radius_m);
-            out.h_raw += r * r.transpose() * w;
+            out.h += r * r.transpose() * w;
+            // The conditioning: how the model's own contour moves along its normal, a property
+            // of the shape and the views, not of the observed contour's pixels.
+            let ac = jp.transpose() * nalgebra::Vector2::new(n[0], n[1]);
+            let rc = row(&(p - centre), &ac, radius_m);
+            out.h_raw += rc * rc.transpose() * w;
             out.rss_raw += w * d * d;
             g1 += r * (w * d);
             projected.push(Some((uv, jp, p)));
         }
-        out.h = out.h_raw / n1;
+        out.h /= n1;
         out.g = g1 / n1;
         out.cost = cost1 / n1;
         // Observed → model (point to line).
@@ -734,8 +740,8 @@ fn restart_poses(
     let mut rng = Rng(settings.seed);
     (0..settings.restarts)
         .map(|_| {
-            let axis = rng.unit_vector();
-            let dir = rng.unit_vector();
+            let axis = rng.random_direction();
+            let dir = rng.random_direction();
             let angle = rng.uniform(-1.0, 1.0) * settings.restart_rotation_deg.to_radians();
             let shift = rng.uniform(0.0, 1.0) * settings.restart_translation_m;
             perturbed(initial, centroid_model_m, &(axis * angle), &(dir * shift))
@@ -760,7 +766,7 @@ pub fn perturbed(
 
 impl Rng {
     /// A uniformly distributed unit vector.
-    pub(crate) fn unit_vector(&mut self) -> Vector3<f64> {
+    pub(crate) fn random_direction(&mut self) -> Vector3<f64> {
         loop {
             let v = Vector3::new(
                 self.uniform(-1.0, 1.0),
@@ -907,4 +913,100 @@ fn rms_of(eval: Option<&Eval>) -> f64 {
 /// silhouette where the fit looked.
 pub fn target_window(target: &Target, scale: u32) -> Window {
     target.field.window().coarsened(i64::from(scale))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+    use crate::registration::eos::EosGeometry;
+    use crate::registration::projector::Camera;
+    use crate::registration::tests::meshes::box_mesh;
+
+    /// With correspondences frozen the cost is smooth in the pose, and its gradient is `g`:
+    /// central differences along each parameter (ρ = Lω, τ), Squared loss (IRLS weight 1),
+    /// with and without the symmetric term.
+    #[test]
+    fn the_frozen_gradient_matches_central_differences() {
+        let mesh = box_mesh([-0.03, -0.05, -0.02], [0.02, 0.04, 0.035]);
+        let g = EosGeometry::default_installation();
+        let cams = [Camera::Eos(g.frontal), Camera::Eos(g.lateral)];
+        let truth = Isometry3::from_parts(
+            Translation3::new(0.002, 0.01, -0.003),
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.1, 0.3, -0.2)),
+        );
+        let targets: Vec<Target> = cams
+            .iter()
+            .map(|c| {
+                let m = crate::registration::synthetic::render_mask(&mesh, &truth, c, 100).unwrap();
+                Target::from_mask(&m, c.size(), 100, c.name()).unwrap()
+            })
+            .collect();
+        let views: Vec<View<'_>> = cams
+            .iter()
+            .zip(&targets)
+            .map(|(camera, target)| View { camera, target })
+            .collect();
+        for symmetric_weight in [0.0, 1.0] {
+            let settings = FitSettings {
+                loss: Loss::Squared,
+                symmetric_weight,
+                ..FitSettings::default()
+            };
+            let model = Model::new(&mesh, &settings, 0.179363e-3);
+            let problem = Problem {
+                model: &model,
+                views: &views,
+                settings: &settings,
+            };
+            // 0.15 mm and 0.15° off: residuals of about a pixel, inside the band where the
+            // field is the exact (continuous) distance to the contour.
+            let pose = perturbed(
+                &truth,
+                model.full.centroid_m(),
+                &Vector3::new(0.0015, -0.0018, 0.0012),
+                &Vector3::new(0.0001, -0.00008, 0.00006),
+            );
+            let mut scratch = vec![Scratch::default(); 2];
+            let frozen = problem.extract(&pose, 1, &mut scratch);
+            let eval = problem.evaluate(&frozen, &pose, 1);
+            for (v, f) in views.iter().zip(&frozen) {
+                for x in &f.model_m {
+                    let p = pose * Point3::from(*x);
+                    let d = v
+                        .target
+                        .field
+                        .distance(v.camera.project(&p.coords).unwrap())
+                        .0;
+                    assert!(d < super::super::contour::BAND_PX, "{d}");
+                }
+            }
+            let radius = model.full.radius_m();
+            let h = 1e-7;
+            for k in 0..6 {
+                let mut step = Vector6::zeros();
+                step[k] = h;
+                let plus = problem.evaluate(
+                    &frozen,
+                    &apply(&pose, &step, model.full.centroid_m(), radius),
+                    1,
+                );
+                let minus = problem.evaluate(
+                    &frozen,
+                    &apply(&pose, &(-step), model.full.centroid_m(), radius),
+                    1,
+                );
+                let fd = (plus.cost - minus.cost) / (2.0 * h);
+                assert!(
+                    (fd - eval.g[k]).abs() <= 1e-4 * eval.g.norm(),
+                    "λ = {symmetric_weight}, parameter {k}: analytic {} vs central difference {fd}",
+                    eval.g[k]
+                );
+            }
+            // And H is the Gauss–Newton matrix: symmetric, positive definite for a box.
+            assert!((eval.h - eval.h.transpose()).norm() < 1e-9 * eval.h.norm());
+            assert!(eval.h.cholesky().is_some());
+        }
+    }
 }

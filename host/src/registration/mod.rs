@@ -48,10 +48,14 @@ pub mod edt;
 pub mod eos;
 pub mod fit;
 pub mod geometry;
+pub mod icp;
 pub mod pinhole;
 pub mod projector;
 pub mod raster;
+pub mod rigid;
 pub mod silhouette;
+pub mod study;
+pub mod subjects;
 pub mod synthetic;
 pub mod target;
 

@@ -316,6 +316,22 @@ impl Mask {
         out
     }
 
+    /// Without the 4-connected pieces of fewer than `min_pixels` set pixels.
+    pub fn without_specks(&self, min_pixels: usize) -> Mask {
+        let (labels, n) = self.components(1);
+        let mut sizes = vec![0usize; n + 1];
+        for &l in &labels {
+            sizes[l as usize] += 1;
+        }
+        let mut out = self.clone();
+        for (v, &l) in out.data.iter_mut().zip(&labels) {
+            if l != 0 && sizes[l as usize] < min_pixels {
+                *v = 0;
+            }
+        }
+        out
+    }
+
     /// Sets the holes: unset pieces (4-connected) that do not touch the window's border.
     pub fn fill_holes(&self) -> Mask {
         let (labels, n) = self.components(0);

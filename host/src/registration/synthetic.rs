@@ -57,8 +57,8 @@ pub fn render_mask(
 
 /// A segmentation of a noisy radiograph of `mask`: the silhouette blurred by a Gaussian of
 /// `blur_px` (the point spread), plus independent Gaussian noise of `noise_sd` (contrast 1
-/// between bone and background), thresholded at ½; then, as a segmentation tool would, the
-/// largest 4-connected piece is kept and its holes are filled. `seed` draws the noise.
+/// between bone and background), thresholded at ½; then, as a segmentation tool would, pieces
+/// smaller than [`SPECK_PX`] are dropped and holes filled. `seed` draws the noise.
 pub fn noisy_segmentation(mask: &Mask, blur_px: f64, noise_sd: f64, seed: u64) -> Mask {
     let mut rng = Rng(seed);
     let (w, h) = (mask.width, mask.height);
@@ -96,8 +96,12 @@ pub fn noisy_segmentation(mask: &Mask, blur_px: f64, noise_sd: f64, seed: u64) -
     for (o, v) in out.data.iter_mut().zip(&img) {
         *o = u8::from(v + noise_sd * rng.gaussian() >= 0.5);
     }
-    out.largest_component().fill_holes()
+    out.without_specks(SPECK_PX).fill_holes()
 }
+
+/// Pieces smaller than this (px) are specks a segmentation drops (a bone seen at 0.18 mm per
+/// pixel is thousands of pixels; two plateaus of a tibia are two real pieces).
+pub const SPECK_PX: usize = 200;
 
 /// The contour of `mask` with `gaps` pieces removed, together `missing_fraction` of its
 /// segments, each a run of consecutive segments along the contour, placed at random (`seed`).
@@ -165,9 +169,15 @@ fn order_segments(segments: Vec<Segment>) -> Vec<Segment> {
     out
 }
 
-/// A copy of `mesh` with every vertex moved along its normal by a smooth random field of RMS
-/// `rms_m` over the surface (area weighted): a sum of `terms` plane waves of wavelength
-/// `wavelength_m` in random directions and phases (`seed`).
+/// A copy of `mesh` with a smooth random shape error of RMS `rms_m` over the surface (area
+/// weighted) and no rigid part.
+///
+/// Every vertex moves along its normal by a sum of `terms` plane waves of wavelength
+/// `wavelength_m` in random directions and phases (`seed`); the rigid motion that best maps the
+/// displaced vertices back onto the originals ([`super::rigid::fit_points`], area weights) is
+/// then applied and the remaining displacements scaled to the RMS. So the perturbed model's best
+/// 3D fit to the true bone is the true pose, and a registration's pose error under shape error
+/// is what the 2D/3D fit adds, not the displacement of the model's surface as a whole.
 pub fn perturb_shape(
     mesh: &TriMesh,
     rms_m: f64,
@@ -180,7 +190,7 @@ pub fn perturb_shape(
     let waves: Vec<(Vector3<f64>, f64, f64)> = (0..terms.max(1))
         .map(|_| {
             (
-                rng.unit_vector() * k,
+                rng.random_direction() * k,
                 rng.uniform(0.0, std::f64::consts::TAU),
                 rng.gaussian(),
             )
@@ -194,27 +204,31 @@ pub fn perturb_shape(
     };
     let normals = mesh.vertex_normals();
     let areas = mesh.vertex_areas_m2();
-    let values: Vec<f64> = mesh
-        .vertices_m
+    let original: Vec<Vector3<f64>> = mesh.vertices_m.iter().map(|v| Vector3::from(*v)).collect();
+    let displaced: Vec<Vector3<f64>> = original
         .iter()
-        .map(|v| field(&Vector3::from(*v)))
+        .zip(&normals)
+        .map(|(p, n)| p + Vector3::from(*n) * (rms_m * field(p)))
         .collect();
+    // Remove the rigid part.
+    let aligned: Vec<Vector3<f64>> =
+        match super::rigid::fit_points(&displaced, &original, Some(&areas), false, "shape error") {
+            Ok(fit) => displaced.iter().map(|p| fit.transform.apply(p)).collect(),
+            Err(_) => displaced,
+        };
     let total: f64 = areas.iter().sum();
-    let ms = values
+    let ms = aligned
         .iter()
+        .zip(&original)
         .zip(&areas)
-        .map(|(v, a)| v * v * a)
+        .map(|((a, o), w)| (a - o).norm_squared() * w)
         .sum::<f64>()
         / total.max(f64::MIN_POSITIVE);
     let gain = if ms > 0.0 { rms_m / ms.sqrt() } else { 0.0 };
-    let vertices_m = mesh
-        .vertices_m
+    let vertices_m = aligned
         .iter()
-        .zip(values.iter().zip(&normals))
-        .map(|(v, (f, n))| {
-            let d = gain * f;
-            [v[0] + d * n[0], v[1] + d * n[1], v[2] + d * n[2]]
-        })
+        .zip(&original)
+        .map(|(a, o)| (o + (a - o) * gain).into())
         .collect();
     TriMesh::new(vertices_m, mesh.triangles.clone())
 }
