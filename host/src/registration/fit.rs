@@ -26,7 +26,10 @@
 //! drops. **Coarse to fine**: the levels ([`FitSettings::levels`], default ×4, ×2, ×1) draw the
 //! model's silhouette at 1/4, 1/2 and full resolution, sample its contour every 4, 2 and 1 pixels,
 //! use every 4th, 2nd and each observed point, and scale the loss and match radius with the
-//! level. **Restarts**: when the result's contour RMS exceeds [`FitSettings::restart_if_rms_px`],
+//! level. **Restarts**: when the result matches less than [`FitSettings::restart_if_matched_below`]
+//! of the observed contour points (a local minimum leaves part of the contour far from the model,
+//! a good fit with a few pixels of shape or segmentation error does not) or its contour RMS
+//! exceeds [`FitSettings::restart_if_rms_px`],
 //! the fit runs again from [`FitSettings::restarts`] starts drawn around the initial pose
 //! (seeded, so runs repeat) and the lowest final cost wins. Views and restarts run in parallel
 //! (rayon).
@@ -107,6 +110,9 @@ pub struct FitSettings {
     pub restarts: usize,
     /// Contour RMS (px) above which the restarts run.
     pub restart_if_rms_px: f64,
+    /// Fraction of the observed contour points matched (within the match radius) below which
+    /// the restarts run.
+    pub restart_if_matched_below: f64,
     /// Largest start translation offset of a restart (m).
     pub restart_translation_m: f64,
     /// Largest start rotation offset of a restart (deg).
@@ -127,7 +133,8 @@ impl Default for FitSettings {
             margin_px: 2.0,
             tolerance_m: 1e-6,
             restarts: 6,
-            restart_if_rms_px: 2.0,
+            restart_if_rms_px: 4.0,
+            restart_if_matched_below: 0.9,
             restart_translation_m: 0.005,
             restart_rotation_deg: 5.0,
             seed: 1,
@@ -165,6 +172,7 @@ impl FitSettings {
             ("symmetric-weight", self.symmetric_weight),
             ("margin-px", self.margin_px),
             ("restart-if-rms-px", self.restart_if_rms_px),
+            ("restart-if-matched-below", self.restart_if_matched_below),
             ("restart-translation-m", self.restart_translation_m),
             ("restart-rotation-deg", self.restart_rotation_deg),
         ] {
@@ -824,10 +832,23 @@ pub fn register(
     let first = problem.run(*initial);
     let mut evaluations = first.evaluations;
     let mut extractions = first.extractions;
-    let rms = |run: &Run| rms_of(run.last.as_ref());
+    let poor = |run: &Run| {
+        let Some(e) = run.last.as_ref() else {
+            return true;
+        };
+        let (matched, observed) = e.views.iter().fold((0usize, 0usize), |(m, o), v| {
+            (m + v.matched, o + v.observed)
+        });
+        let fraction = if observed == 0 {
+            0.0
+        } else {
+            matched as f64 / observed as f64
+        };
+        rms_of(Some(e)) > settings.restart_if_rms_px || fraction < settings.restart_if_matched_below
+    };
     let mut best = (0usize, first);
     let mut starts = 1usize;
-    if rms(&best.1) > settings.restart_if_rms_px && settings.restarts > 0 {
+    if poor(&best.1) && settings.restarts > 0 {
         let others: Vec<Run> = restart_poses(initial, model.full.centroid_m(), settings)
             .into_par_iter()
             .map(|start| problem.run(start))

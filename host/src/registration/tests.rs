@@ -15,6 +15,7 @@ use crate::test_rng::Rng;
 mod fit_tests;
 mod icp_tests;
 pub(crate) mod meshes;
+mod register_tests;
 
 use meshes::{box_mesh, icosphere};
 
