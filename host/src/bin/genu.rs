@@ -14,6 +14,8 @@ mod forces;
 mod kinematics;
 #[path = "genu/reduce.rs"]
 mod reduce;
+#[path = "genu/register.rs"]
+mod register;
 #[path = "genu/validate.rs"]
 mod validate;
 
@@ -112,6 +114,13 @@ enum Command {
     /// measured forces: RMSE, R², peak errors, plots, CSV and .sto (`--json`: one object per
     /// model).
     Validate(validate::ValidateArgs),
+    /// Register femur and tibia models onto biplane (EOS) or fluoroscopy views of each posture
+    /// (masks or contours) and write the pose CSV `genu contact` reads; optionally the contact
+    /// points and their fit too (`squat.toml`).
+    Register(register::RegisterArgs),
+    /// The registration error study on synthetic EOS views of the shared meshes: pose and
+    /// contact-point RMSE per condition (table, plot, every trial).
+    RegisterStudy(register::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -153,6 +162,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Reduce(args) => reduce::run(&args),
         Command::Forces(args) => forces::run(&args),
         Command::Validate(args) => validate::run(&args),
+        Command::Register(args) => register::run(&args),
+        Command::RegisterStudy(args) => register::run_study(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Fit { csv, out, json } => run_fit(&csv, &out, json),
         Command::BenchQp {
