@@ -152,7 +152,7 @@ impl MeshDistance for BruteForce<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use std::collections::HashMap;
@@ -304,7 +304,7 @@ mod tests {
     }
 
     /// A subdivided icosahedron on the sphere of `radius_m` about the origin, outward.
-    fn icosphere(subdivisions: u32, radius_m: f64) -> TriMesh {
+    pub(crate) fn icosphere(subdivisions: u32, radius_m: f64) -> TriMesh {
         let g = (1.0 + 5f64.sqrt()) / 2.0;
         let mut v: Vec<[f64; 3]> = vec![
             [-1.0, g, 0.0],

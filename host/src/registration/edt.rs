@@ -16,69 +16,31 @@ pub fn squared_distance(seeds: &[bool], width: usize, height: usize) -> Vec<f64>
 /// For every pixel, the index (`j·width + i`) of the nearest seed (ties: any of them), or
 /// `u32::MAX` when there is no seed: the feature transform that goes with [`squared_distance`].
 pub fn nearest_seed(seeds: &[bool], width: usize, height: usize) -> Vec<u32> {
-    let n = width.max(height);
-    let mut f = vec![0.0; n];
-    let mut d = vec![0.0; n];
-    let mut arg = vec![0usize; n];
-    let mut v = vec![0usize; n];
-    let mut z = vec![0.0; n + 1];
-    let mut dist = vec![0.0; width * height];
-    // Columns: the nearest seed row of each pixel within its column.
-    let mut row_of = vec![u32::MAX; width * height];
-    for i in 0..width {
-        for j in 0..height {
-            f[j] = if seeds[j * width + i] {
-                0.0
-            } else {
-                f64::INFINITY
-            };
-        }
-        transform_1d_arg(
-            &f[..height],
-            &mut d[..height],
-            &mut arg[..height],
-            &mut v,
-            &mut z,
-        );
-        for j in 0..height {
-            dist[j * width + i] = d[j];
-            if d[j].is_finite() {
-                row_of[j * width + i] = arg[j] as u32;
-            }
-        }
-    }
-    // Rows: the nearest column, whose nearest row the first pass found.
-    let mut out = vec![u32::MAX; width * height];
-    for j in 0..height {
-        f[..width].copy_from_slice(&dist[j * width..(j + 1) * width]);
-        transform_1d_arg(
-            &f[..width],
-            &mut d[..width],
-            &mut arg[..width],
-            &mut v,
-            &mut z,
-        );
-        for i in 0..width {
-            if d[i].is_finite() {
-                let col = arg[i];
-                let row = row_of[j * width + col];
-                out[j * width + i] = row * width as u32 + col as u32;
-            }
-        }
-    }
-    out
+    let mut grid: Vec<f64> = seeds
+        .iter()
+        .map(|&s| if s { 0.0 } else { f64::INFINITY })
+        .collect();
+    let mut nearest = vec![u32::MAX; width * height];
+    separable(&mut grid, width, height, Some(&mut nearest));
+    nearest
 }
 
 /// In place: `grid` holds 0 at seeds and `INFINITY` elsewhere (or any sampled function) and
 /// becomes its squared distance transform.
 pub fn squared_distance_of(grid: &mut [f64], width: usize, height: usize) {
+    separable(grid, width, height, None);
+}
+
+/// The transform by columns, then rows; with `nearest`, the feature transform too (the first
+/// pass keeps each pixel's nearest seed row in its column, the second the nearest column).
+fn separable(grid: &mut [f64], width: usize, height: usize, mut nearest: Option<&mut Vec<u32>>) {
     let n = width.max(height);
     let mut f = vec![0.0; n];
     let mut d = vec![0.0; n];
+    let mut arg = vec![0usize; n];
     let mut v = vec![0usize; n];
     let mut z = vec![0.0; n + 1];
-    let mut arg = vec![0usize; n];
-    // Columns, then rows.
+    let mut row_of = nearest.as_ref().map(|_| vec![u32::MAX; width * height]);
     for i in 0..width {
         for j in 0..height {
             f[j] = grid[j * width + i];
@@ -92,6 +54,11 @@ pub fn squared_distance_of(grid: &mut [f64], width: usize, height: usize) {
         );
         for j in 0..height {
             grid[j * width + i] = d[j];
+            if let Some(rows) = row_of.as_mut()
+                && d[j].is_finite()
+            {
+                rows[j * width + i] = arg[j] as u32;
+            }
         }
     }
     for j in 0..height {
@@ -105,6 +72,14 @@ pub fn squared_distance_of(grid: &mut [f64], width: usize, height: usize) {
             &mut z,
         );
         row.copy_from_slice(&d[..width]);
+        if let (Some(out), Some(rows)) = (nearest.as_deref_mut(), row_of.as_ref()) {
+            for i in 0..width {
+                if d[i].is_finite() {
+                    let col = arg[i];
+                    out[j * width + i] = rows[j * width + col] * width as u32 + col as u32;
+                }
+            }
+        }
     }
 }
 

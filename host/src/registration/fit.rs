@@ -957,13 +957,8 @@ mod tests {
             Translation3::new(0.002, 0.01, -0.003),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.1, 0.3, -0.2)),
         );
-        let targets: Vec<Target> = cams
-            .iter()
-            .map(|c| {
-                let m = crate::registration::synthetic::render_mask(&mesh, &truth, c, 100).unwrap();
-                Target::from_mask(&m, c.size(), 100, c.name()).unwrap()
-            })
-            .collect();
+        let targets =
+            crate::registration::synthetic::render_targets(&mesh, &truth, &cams, 100).unwrap();
         let views: Vec<View<'_>> = cams
             .iter()
             .zip(&targets)

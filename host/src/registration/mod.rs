@@ -22,9 +22,12 @@
 //! - 3D–3D: [`rigid`] (Kabsch / Umeyama from corresponding points, with optional scale) and
 //!   [`icp`] (point-to-plane ICP with trimmed correspondences); both report
 //!   [`conditioning::Conditioning`], which flags rotationally symmetric shapes.
-//! - [`landmarks`]: an initial pose from landmarks clicked in two views.
-//! - [`squat`]: `genu register`'s configuration (`squat.toml`): femur and tibia registered per
-//!   posture into the pose CSV `genu contact` reads (optionally contact and fit too).
+//! - [`landmarks`]: initial poses from landmarks clicked in two views, or from the masks'
+//!   centroids.
+//! - [`squat`]: `genu register --config squat.toml`: femur and tibia registered per posture
+//!   into the pose CSV `genu contact` reads, optionally contact and fit in the same run, so
+//!   that register → contact → fit is one pipeline; [`example`] writes a worked example from
+//!   the shared data (`genu register-study --example DIR`).
 //! - [`mesh_check`]: mesh units (millimetres where metres are expected).
 //! - The error study: [`synthetic`] (views of real meshes at known poses, and their
 //!   perturbations: pixel noise, dilation/erosion, gaps, shape error), [`subjects`]
@@ -41,6 +44,14 @@
 //!   `unit = "mm"`, pose CSVs in metres ([`crate::pose::csv`]). Reports give mm and degrees.
 //! - A pose relative to another bone is `femur_to_tibia = tibia⁻¹ · femur` (mesh → scanner
 //!   poses): it maps femur points into the tibia frame, as [`crate::pose`] has it.
+//! - Images: `u` along the columns, `v` down the rows, pixel centres at `i + ½`
+//!   ([`projector`]); a mask pixel is inside a projected shape when its centre is ([`raster`]).
+//!
+//! # What a fit can and cannot see
+//! EOS (and any biplane system with horizontal rays) sees a long bone's rotation about its own
+//! axis only through the bone's asymmetry: that is the fits' weakest direction
+//! ([`conditioning::Conditioning`] reports it), and a surface patch such as a tibial plateau,
+//! seen edge-on by both views, is its extreme case.
 
 pub mod conditioning;
 pub mod contour;

@@ -14,10 +14,29 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::contour::{Segment, mask_contour};
-use super::projector::Projector;
+use super::projector::{Camera, Projector};
 use super::raster::{Mask, Window, silhouette};
+use super::target::Target;
 use crate::mesh::TriMesh;
 use crate::test_rng::Rng;
+
+/// The exact observations of `mesh` at `pose` in each view: [`render_mask`] with a margin of
+/// `margin_px`, its contour and a far field over the same margin ([`Target::from_mask`]);
+/// `None` if a view does not see the mesh.
+pub fn render_targets(
+    mesh: &TriMesh,
+    pose: &Isometry3<f64>,
+    views: &[Camera],
+    margin_px: i64,
+) -> Option<Vec<Target>> {
+    views
+        .iter()
+        .map(|v| {
+            let m = render_mask(mesh, pose, v, margin_px)?;
+            Target::from_mask(&m, v.size(), margin_px, v.name()).ok()
+        })
+        .collect()
+}
 
 /// The silhouette of `mesh` at `pose` (mesh → scanner) in `view`, over the window of its
 /// projection grown by `margin_px` (clipped to the image); `None` if nothing projects into the
@@ -70,33 +89,38 @@ pub fn noisy_segmentation(mask: &Mask, blur_px: f64, noise_sd: f64, seed: u64) -
             .collect();
         let sum: f64 = kernel.iter().sum();
         let kernel: Vec<f64> = kernel.iter().map(|k| k / sum).collect();
-        let mut tmp = vec![0.0; w * h];
-        for j in 0..h {
-            for i in 0..w {
-                let mut s = 0.0;
-                for (n, kv) in kernel.iter().enumerate() {
-                    let ii = (i as i64 + n as i64 - radius).clamp(0, w as i64 - 1) as usize;
-                    s += kv * img[j * w + ii];
-                }
-                tmp[j * w + i] = s;
-            }
-        }
-        for j in 0..h {
-            for i in 0..w {
-                let mut s = 0.0;
-                for (n, kv) in kernel.iter().enumerate() {
-                    let jj = (j as i64 + n as i64 - radius).clamp(0, h as i64 - 1) as usize;
-                    s += kv * tmp[jj * w + i];
-                }
-                img[j * w + i] = s;
-            }
-        }
+        // Rows (stride 1, w samples, h lines), then columns (stride w, h samples, w lines).
+        img = blur_1d(&img, &kernel, (1, w), (w, h));
+        img = blur_1d(&img, &kernel, (w, h), (1, w));
     }
     let mut out = mask.clone();
     for (o, v) in out.data.iter_mut().zip(&img) {
         *o = u8::from(v + noise_sd * rng.gaussian() >= 0.5);
     }
     out.without_specks(SPECK_PX).fill_holes()
+}
+
+/// `img` convolved with `kernel` along lines of `len` samples `stride` apart, the lines
+/// `line_step` apart (`lines` of them); the edges repeat.
+fn blur_1d(
+    img: &[f64],
+    kernel: &[f64],
+    (stride, len): (usize, usize),
+    (line_step, lines): (usize, usize),
+) -> Vec<f64> {
+    let radius = (kernel.len() / 2) as i64;
+    let mut out = vec![0.0; img.len()];
+    for line in 0..lines {
+        for k in 0..len {
+            let mut s = 0.0;
+            for (n, kv) in kernel.iter().enumerate() {
+                let kk = (k as i64 + n as i64 - radius).clamp(0, len as i64 - 1) as usize;
+                s += kv * img[line * line_step + kk * stride];
+            }
+            out[line * line_step + k * stride] = s;
+        }
+    }
+    out
 }
 
 /// Pieces smaller than this (px) are specks a segmentation drops (a bone seen at 0.18 mm per

@@ -468,13 +468,7 @@ fn placed(mesh: &TriMesh, at: Vector3<f64>, omega: Vector3<f64>) -> Isometry3<f6
 
 /// The masks of `mesh` at `pose` in both EOS views, as targets.
 fn eos_targets(mesh: &TriMesh, pose: &Isometry3<f64>, views: &[Camera]) -> Vec<Target> {
-    views
-        .iter()
-        .map(|v| {
-            let m = synthetic::render_mask(mesh, pose, v, 250).unwrap();
-            Target::from_mask(&m, v.size(), 250, v.name()).unwrap()
-        })
-        .collect()
+    synthetic::render_targets(mesh, pose, views, 250).unwrap()
 }
 
 fn eos_cameras() -> Vec<Camera> {

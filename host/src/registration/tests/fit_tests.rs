@@ -7,7 +7,7 @@ use super::meshes::box_mesh;
 use crate::registration::fit::{FitSettings, Model, View, perturbed, register};
 use crate::registration::projector::{Camera, Projector};
 use crate::registration::subjects::{self, Subject, scanner_poses};
-use crate::registration::{Target, geometry, synthetic};
+use crate::registration::{geometry, synthetic};
 use crate::test_rng::Rng;
 
 fn cameras() -> Vec<Camera> {
@@ -25,13 +25,7 @@ fn recover(
     seed: u64,
 ) -> (f64, f64) {
     let views = cameras();
-    let targets: Vec<Target> = views
-        .iter()
-        .map(|v| {
-            let m = synthetic::render_mask(mesh, truth, v, 150).unwrap();
-            Target::from_mask(&m, v.size(), 150, v.name()).unwrap()
-        })
-        .collect();
+    let targets = synthetic::render_targets(mesh, truth, &views, 150).unwrap();
     let fit_views: Vec<View<'_>> = views
         .iter()
         .zip(&targets)
@@ -201,13 +195,7 @@ translation-mm = [0.0, 0.0, 1200.0]
     let mesh = box_mesh([-0.03, -0.05, -0.02], [0.02, 0.04, 0.035]);
     let truth = Translation3::new(0.004, -0.01, 0.006)
         * UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.4, 0.1));
-    let targets: Vec<Target> = views
-        .iter()
-        .map(|v| {
-            let m = synthetic::render_mask(&mesh, &truth, v, 100).unwrap();
-            Target::from_mask(&m, v.size(), 100, v.name()).unwrap()
-        })
-        .collect();
+    let targets = synthetic::render_targets(&mesh, &truth, &views, 100).unwrap();
     let fit_views: Vec<View<'_>> = views
         .iter()
         .zip(&targets)

@@ -1,7 +1,5 @@
 //! Analytic test meshes: boxes, icospheres, capped cylinders (closed, outward normals, metres).
 
-use std::collections::HashMap;
-
 use crate::mesh::TriMesh;
 
 /// The axis-aligned box `[lo, hi]`, twelve triangles.
@@ -30,79 +28,7 @@ pub(crate) fn box_mesh(lo: [f64; 3], hi: [f64; 3]) -> TriMesh {
     TriMesh::new(vertices, triangles)
 }
 
-/// An icosphere of `radius` about the origin: the icosahedron subdivided `levels` times.
-pub(crate) fn icosphere(levels: usize, radius: f64) -> TriMesh {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<[f64; 3]> = vec![
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ];
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    let unit = |p: [f64; 3]| {
-        let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-        [p[0] / n, p[1] / n, p[2] / n]
-    };
-    for p in &mut v {
-        *p = unit(*p);
-    }
-    for _ in 0..levels {
-        let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut next = Vec::with_capacity(f.len() * 4);
-        for t in &f {
-            let mut m = [0u32; 3];
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                let key = (a.min(b), a.max(b));
-                m[k] = *mid.entry(key).or_insert_with(|| {
-                    let (pa, pb) = (v[a as usize], v[b as usize]);
-                    v.push(unit([pa[0] + pb[0], pa[1] + pb[1], pa[2] + pb[2]]));
-                    (v.len() - 1) as u32
-                });
-            }
-            next.push([t[0], m[0], m[2]]);
-            next.push([t[1], m[1], m[0]]);
-            next.push([t[2], m[2], m[1]]);
-            next.push([m[0], m[1], m[2]]);
-        }
-        f = next;
-    }
-    let vertices = v
-        .into_iter()
-        .map(|p| [p[0] * radius, p[1] * radius, p[2] * radius])
-        .collect();
-    TriMesh::new(vertices, f)
-}
+pub(crate) use crate::distance::tests::icosphere;
 
 /// A closed cylinder along z: `radius`, from z = 0 to `length`, `n` sides, flat caps.
 pub(crate) fn cylinder(radius: f64, length: f64, n: usize) -> TriMesh {
