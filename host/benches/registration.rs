@@ -13,22 +13,22 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use genu_host::registration::fit::{FitSettings, Model, View, perturbed, register};
-use genu_host::registration::projector::{Camera, Projector};
-use genu_host::registration::silhouette::{Sampling, Scratch};
-use genu_host::registration::study::{self, StudySettings};
-use genu_host::registration::subjects::scanner_poses;
-use genu_host::registration::{EosGeometry, Target, synthetic};
+use genu_host::contact_points::registration::fit::{FitSettings, Model, View, perturbed, register};
+use genu_host::contact_points::registration::projector::{Camera, Projector};
+use genu_host::contact_points::registration::silhouette::{Sampling, Scratch};
+use genu_host::contact_points::registration::study::{self, StudySettings};
+use genu_host::contact_points::registration::subjects::scanner_poses;
+use genu_host::contact_points::registration::{EosGeometry, Target, synthetic};
 
 fn fits(c: &mut Criterion) {
     let [Some(_), Some(_)] = [
         "lenhart2015/lenhart2015-R-femur-subchondral-bone.stl",
         "gc6-dm/Femur.stl",
     ]
-    .map(|p| genu_host::data::require("bench registration", p)) else {
+    .map(|p| genu_host::io::data::require("bench registration", p)) else {
         return;
     };
-    let data = genu_host::data::data_dir();
+    let data = genu_host::io::data::data_dir();
     let g = EosGeometry::default_installation();
     let views = [Camera::Eos(g.frontal), Camera::Eos(g.lateral)];
     let one = rayon::ThreadPoolBuilder::new()
@@ -91,10 +91,10 @@ fn fits(c: &mut Criterion) {
 }
 
 fn study_one_posture(c: &mut Criterion) {
-    let Some(_) = genu_host::data::require("bench registration", "gc6-dm/Femur.stl") else {
+    let Some(_) = genu_host::io::data::require("bench registration", "gc6-dm/Femur.stl") else {
         return;
     };
-    let data = genu_host::data::data_dir();
+    let data = genu_host::io::data::data_dir();
     let settings = StudySettings {
         flexion_deg: vec![45.0],
         ..StudySettings::default()

@@ -1,17 +1,19 @@
 //! Device in the loop over a pseudo-terminal: the firmware loop with genu-core's estimator runs
 //! in a thread on one end of a pty, the host streams a gait-like signal through a fault
 //! injector (1 % of frames dropped, bit-flipped, truncated, duplicated or delayed) on the other.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![cfg(test)]
 
 use std::time::Duration;
 
 use genu_core::config::DeviceConfig;
-use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator, Sample};
+use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
 use genu_core::reduced::stand_in;
 use genu_core::wire::{Message, estimate_flags};
 use genu_firmware_sim::gait;
-use genu_host::fault_injector::{FaultInjector, FaultRates};
-use genu_host::link::{DeviceOptions, Session, StreamOptions, TimedSample, open_pty, spawn_device};
+use genu_host::device::fault_injector::{FaultInjector, FaultRates};
+use genu_host::device::link::{
+    DeviceOptions, Session, StreamOptions, TimedSample, open_pty, spawn_device,
+};
 
 const BODY_WEIGHT_N: f32 = 700.0;
 const RATE_HZ: u32 = 1000;
@@ -21,7 +23,7 @@ fn stream(n: u32) -> Vec<TimedSample> {
     (0..n)
         .map(|i| TimedSample {
             time_us: u64::from(i) * 1_000_000 / u64::from(RATE_HZ),
-            input: gait::sample(i, RATE_HZ as f32, BODY_WEIGHT_N),
+            sample: gait::sample(i, RATE_HZ as f32, BODY_WEIGHT_N),
         })
         .collect()
 }
@@ -117,12 +119,7 @@ fn one_percent_corruption_every_sample_answered_or_lost_and_estimates_bit_identi
                 continue;
             }
             fresh += 1;
-            let input = &samples[seq].input;
-            let e = direct.step(&Sample {
-                flexion_rad: input.flexion_rad,
-                force_n: input.force_n,
-                moment_nm: input.moment_nm,
-            });
+            let e = direct.step(&samples[seq].sample);
             assert_eq!(
                 bits,
                 (

@@ -1,4 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The device's reduced model against the full gait2392 model on JW og3 stance (LCP knee), and
 //! both against the instrumented implant (which judges, nothing is tuned to it).
 //!
@@ -29,18 +28,19 @@
 //!
 //! It also checks that the committed `fixtures/jw-og3-device-config.bin` is what `genu reduce`
 //! makes today (variant E's fit). Skipped without the data.
+#![cfg(test)]
 
 use genu_core::contact::LCP;
 use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
-use genu_host::forces::contact::{self, ContactForces, ForcesRun};
-use genu_host::forces::{InverseDynamicsOptions, TrialRun};
-use genu_host::implant::{body_weight_n, read_implant_csv};
-use genu_host::msk::joint_centre::Side;
+use genu_host::Side;
+use genu_host::device::qp_reference::solve_reference;
+use genu_host::device::reduce::{self, PriorTerms, Reduction, Weighting};
+use genu_host::io::implant::{body_weight_n, read_implant_csv};
+use genu_host::msk::forces::contact::{self, ContactForces, ForcesRun};
+use genu_host::msk::forces::{InverseDynamicsOptions, TrialRun};
 use genu_host::msk::model::KneeModel;
-use genu_host::qp_reference::solve_reference;
-use genu_host::reduce::{self, PriorTerms, Reduction, Weighting};
-use genu_host::static_opt::StaticOptConfig;
-use genu_host::validate::{CompartmentAgreement, compartments, implant_curves, stance_curves};
+use genu_host::msk::static_opt::StaticOptConfig;
+use genu_host::msk::validate::{CompartmentAgreement, compartments, implant_curves, stance_curves};
 
 /// Per stance frame: time (s), medial and lateral (N).
 type Series = Vec<(f64, f64, f64)>;
@@ -48,12 +48,11 @@ type Series = Vec<(f64, f64, f64)>;
 /// The reduced model over the run's stance stream with the device estimator (f32), and each
 /// group's mean force over stance (N).
 fn device(run: &TrialRun, reduction: &Reduction, bw_n: f64) -> (Series, Vec<f64>) {
-    #[allow(clippy::cast_possible_truncation)]
     let config = reduction
         .config::<DEFAULT_GROUPS>(&LCP, bw_n as f32)
         .unwrap();
     let mut est = DefaultEstimator::new(&config).unwrap();
-    let stream = run.dynamics.stream(true);
+    let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
     let mut means = vec![0.0; DEFAULT_GROUPS];
     let series = stream
         .iter()
@@ -96,15 +95,13 @@ fn full_group_means(reduction: &Reduction, full: &ContactForces) -> Vec<f64> {
 /// Variant C: the same QPs with the full SO's objective (1 per N² on group forces, the knee
 /// normal weight per N² on the contacts), clarabel in f64.
 fn full_objective(run: &TrialRun, reduction: &Reduction, bw_n: f64) -> Series {
-    #[allow(clippy::cast_possible_truncation)]
     let config = reduction
         .config::<DEFAULT_GROUPS>(&LCP, bw_n as f32)
         .unwrap();
     let est = DefaultEstimator::new(&config).unwrap();
     let w = StaticOptConfig::default().weights;
     let n = DEFAULT_GROUPS;
-    run.dynamics
-        .stream(true)
+    genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true)
         .iter()
         .map(|s| {
             let (p, _) = est.problem(&s.sample).unwrap();
@@ -129,7 +126,6 @@ fn full_group_forces(
     full: &ContactForces,
     bw_n: f64,
 ) -> Series {
-    #[allow(clippy::cast_possible_truncation)]
     let config = reduction
         .config::<DEFAULT_GROUPS>(&LCP, bw_n as f32)
         .unwrap();
@@ -145,7 +141,7 @@ fn full_group_forces(
                 .collect()
         })
         .collect();
-    let stream = run.dynamics.stream(true);
+    let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
     full.solved()
         .map(|(f, sol)| {
             let s = stream
@@ -205,7 +201,7 @@ fn rmse_vs_full_on(
 fn vs_implant(
     a: &Series,
     run: &TrialRun,
-    measured: &[genu_host::gait::StanceCurve; 3],
+    measured: &[genu_host::msk::gait::StanceCurve; 3],
     mass_kg: f64,
 ) -> CompartmentAgreement {
     let t: Vec<f64> = a.iter().map(|x| x.0).collect();
@@ -230,7 +226,7 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     let osim = genu_host::data_or_skip!("gait2392/gait2392_thelen2003muscle.osim");
     let options = InverseDynamicsOptions::jw();
     let bw = body_weight_n(options.body_mass_kg);
-    let model = genu_host::osim::read(&osim).unwrap();
+    let model = genu_host::io::osim::read(&osim).unwrap();
     let ForcesRun {
         trial: run,
         leg,
@@ -273,9 +269,8 @@ fn reduced_against_full_and_implant_on_jw_og3() {
         );
     }
     // The device's body weight, as `genu reduce` computes it.
-    #[allow(clippy::cast_possible_truncation)]
     let bw_device = (66.7f64 * 9.81) as f32;
-    let stream = run.dynamics.stream(true);
+    let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
     let with_prior = |terms: PriorTerms, fit_on: &dyn Fn(usize) -> bool| {
         let mut r = fit_b.clone();
         let p = r
@@ -316,7 +311,7 @@ fn reduced_against_full_and_implant_on_jw_og3() {
         ("E force pooling, load prior (in-sample)", series_e),
     ];
     let config_e = fit_e.config::<DEFAULT_GROUPS>(&LCP, bw_device).unwrap();
-    let committed = genu_host::device_config::read::<DEFAULT_GROUPS>(
+    let committed = genu_host::device::config::read::<DEFAULT_GROUPS>(
         &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../fixtures/jw-og3-device-config.bin"),
     )

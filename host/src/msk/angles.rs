@@ -2,7 +2,7 @@
 //! [`Q::frame`](super::Q::frame).
 //!
 //! Every joint uses the Z-X-Y (Grood & Suntay / ISB) decomposition of the proximal → distal
-//! rotation, the knee convention of [`crate::pose::knee_angles_deg`]: the first angle about the
+//! rotation, the knee convention of [`crate::contact_points::pose::knee_angles_deg`]: the first angle about the
 //! proximal SCS Z axis (medio-lateral), the second about the floating X axis, the third about the
 //! distal Y axis (long axis). Signs, both legs:
 //! - **knee** (thigh → shank): flexion positive; adduction (varus) positive; tibial internal
@@ -19,9 +19,9 @@
 
 use nalgebra::{DVector, Isometry3};
 
-use super::joint_centre::Side;
 use super::model::{Model, ModelError};
-use crate::pose::knee_angles_deg;
+use crate::Side;
+use crate::contact_points::pose::knee_angles_deg;
 
 /// The three angles of one joint (degrees; signs in the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -56,10 +56,7 @@ fn joint(
 ) -> JointAngles {
     // knee_angles_deg takes the map of proximal coordinates into the distal frame.
     let a = knee_angles_deg(&(distal.inverse() * proximal));
-    let mirror = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
+    let mirror = side.lateral_z();
     JointAngles {
         flexion_deg: flexion_sign * a.flexion_deg,
         adduction_deg: mirror * a.adduction_deg,
@@ -84,7 +81,6 @@ pub fn leg_angles(model: &Model, q: &DVector<f64>) -> Result<LegAngles, ModelErr
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
     use crate::msk::model::KneeModel;

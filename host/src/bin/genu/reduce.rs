@@ -1,8 +1,8 @@
 //! `genu reduce`: the device configuration (contact trajectory, reduced knee model, limits)
-//! fitted from gait2392 on a trial's subject ([`genu_host::reduce`]).
+//! fitted from gait2392 on a trial's subject ([`genu_host::device::reduce`]).
 //!
 //! By default the groups' lines of action are pooled by the full model's forces: the trial's
-//! kinematics, inverse dynamics and static optimisation ([`genu_host::forces::contact`], the
+//! kinematics, inverse dynamics and static optimisation ([`genu_host::msk::forces::contact`], the
 //! knee on the same trajectory, Moissenet 2014 objective) give each unit's mean force over
 //! stance, its weight ([`Weighting::mean_stance_forces`]). `--weighting max-isometric-force`
 //! pools by strength instead. The group strength is the pooled `f_max` either way.
@@ -16,19 +16,58 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use genu_core::contact::{LCP, Trajectory};
 use genu_core::estimator::DEFAULT_GROUPS;
-use genu_host::forces::InverseDynamicsOptions;
-use genu_host::forces::contact::{self, ForcesRun};
-use genu_host::msk::joint_centre::Side;
-use genu_host::msk::model::KneeModel;
-use genu_host::reduce::{
-    self, DEFAULT_GROUPS as GROUP_SPECS, Leg, PriorTerms, Reduction, Weighting,
+use genu_host::Side;
+use genu_host::device::reduce::{
+    self, DEFAULT_GROUPS as GROUP_SPECS, PriorTerms, Reduction, Weighting,
 };
-use genu_host::static_opt::StaticOptConfig;
+use genu_host::msk::forces::InverseDynamicsOptions;
+use genu_host::msk::forces::contact::{self, ForcesRun};
+use genu_host::msk::leg::Leg;
+use genu_host::msk::model::KneeModel;
+use genu_host::msk::static_opt::StaticOptConfig;
+use serde::Serialize;
+
+use crate::output;
 
 /// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
 const JW_MASS_KG: f64 = 66.7;
 /// Standard gravity (m/s²).
 const G_M_PER_S2: f64 = 9.81;
+
+/// The `--json` summary of `genu reduce` (keys in alphabetical order).
+#[derive(Debug, Clone, Serialize)]
+struct ReduceJson {
+    activation_max: f64,
+    body_weight_n: f64,
+    flexion_max_deg: f64,
+    full_model_frames_solved: Option<usize>,
+    full_model_stance_frames: Option<usize>,
+    groups: Vec<GroupJson>,
+    prior: &'static str,
+    prior_frames: Option<usize>,
+    samples: usize,
+    weighting: &'static str,
+}
+
+/// One group in `--json`: its members, strength, the fit of its line of action and of its
+/// prior (keys in alphabetical order).
+#[derive(Debug, Clone, Serialize)]
+struct GroupJson {
+    direction_max_deg: f64,
+    direction_rms_deg: f64,
+    f_max_n: f64,
+    full_model_mean_force_n: Option<f64>,
+    member_weights: Vec<f64>,
+    members: Vec<String>,
+    moment_arm_max_mm: f64,
+    moment_arm_rms_mm: f64,
+    name: String,
+    point_max_mm: f64,
+    point_rms_mm: f64,
+    prior_n: [f64; genu_core::reduced::PRIOR_TERMS],
+    prior_r_squared: Option<f64>,
+    prior_rms_n: Option<f64>,
+}
 
 /// The arguments of `genu reduce`.
 #[derive(Debug, clap::Args)]
@@ -96,13 +135,13 @@ impl Prior {
 
 fn or_data(path: Option<&PathBuf>, relative: &str) -> PathBuf {
     path.cloned()
-        .unwrap_or_else(|| genu_host::data::data_dir().join(relative))
+        .unwrap_or_else(|| genu_host::io::data::data_dir().join(relative))
 }
 
 fn trajectory(path: Option<&Path>) -> Result<Trajectory> {
     match path {
         None => Ok(LCP),
-        Some(p) => Ok(genu_host::trajectory::read_toml(p)?
+        Some(p) => Ok(genu_host::contact_points::trajectory::read_toml(p)?
             .trajectory()
             .with_context(|| format!("{}: trajectory rejected", p.display()))?),
     }
@@ -120,9 +159,8 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         "gait2392/gait2392_thelen2003muscle.osim",
     );
     let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
-    let model = genu_host::osim::read(&model_path)?;
+    let model = genu_host::io::osim::read(&model_path)?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
-    #[allow(clippy::cast_possible_truncation)] // the device's precision
     let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
     let needs_full = args.weighting == Pooling::Force || args.prior != Prior::None;
     let (leg, weighting, full) = if needs_full {
@@ -154,10 +192,10 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
                 })?
             }
         };
-        let stream = run.dynamics.stream(true);
+        let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
         (leg, weighting, Some((full, stream)))
     } else {
-        let trial = genu_host::c3d::read_c3d(&trial_path)?;
+        let trial = genu_host::io::c3d::read_c3d(&trial_path)?;
         let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
             .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
         (leg, Weighting::MaxIsometricForce, None)
@@ -177,48 +215,47 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         .map(|(f, _)| (f.frames_solved(), f.frames.len()));
     let config = reduction.config::<DEFAULT_GROUPS>(&trajectory, body_weight_n)?;
     let names = genu_core::reduced::stand_in::GROUP_NAMES;
-    genu_host::device_config::write(&args.out, &config, Some(&names))?;
+    genu_host::device::config::write(&args.out, &config, Some(&names))?;
     if args.toml {
-        genu_host::device_config::write(&args.out.with_extension("toml"), &config, Some(&names))?;
+        genu_host::device::config::write(&args.out.with_extension("toml"), &config, Some(&names))?;
     }
     if args.json {
-        let groups: Vec<serde_json::Value> = reduction
+        let groups = reduction
             .groups
             .iter()
             .enumerate()
             .map(|(j, g)| {
                 let fit = prior.as_ref().and_then(|p| p.groups.get(j));
-                serde_json::json!({
-                    "name": g.name,
-                    "members": g.members,
-                    "member_weights": g.weights,
-                    "f_max_n": g.f_max_n,
-                    "point_rms_mm": g.point_rms_m * 1e3,
-                    "point_max_mm": g.point_max_m * 1e3,
-                    "direction_rms_deg": g.direction_rms_deg,
-                    "direction_max_deg": g.direction_max_deg,
-                    "moment_arm_rms_mm": g.moment_arm_rms_m * 1e3,
-                    "moment_arm_max_mm": g.moment_arm_max_m * 1e3,
-                    "prior_n": g.group.prior_n,
-                    "prior_rms_n": fit.map(|f| f.rms_n),
-                    "prior_r_squared": fit.map(|f| f.r_squared),
-                    "full_model_mean_force_n": fit.map(|f| f.mean_n),
-                })
+                GroupJson {
+                    direction_max_deg: g.direction_max_deg,
+                    direction_rms_deg: g.direction_rms_deg,
+                    f_max_n: g.f_max_n,
+                    full_model_mean_force_n: fit.map(|f| f.mean_n),
+                    member_weights: g.weights.clone(),
+                    members: g.members.clone(),
+                    moment_arm_max_mm: g.moment_arm_max_m * 1e3,
+                    moment_arm_rms_mm: g.moment_arm_rms_m * 1e3,
+                    name: g.name.clone(),
+                    point_max_mm: g.point_max_m * 1e3,
+                    point_rms_mm: g.point_rms_m * 1e3,
+                    prior_n: g.group.prior_n.map(f64::from),
+                    prior_r_squared: fit.map(|f| f.r_squared),
+                    prior_rms_n: fit.map(|f| f.rms_n),
+                }
             })
             .collect();
-        let summary = serde_json::json!({
-            "body_weight_n": body_weight_n,
-            "flexion_max_deg": reduce::FLEXION_MAX_DEG,
-            "samples": reduce::SAMPLES,
-            "weighting": weighting.label(),
-            "full_model_frames_solved": full_frames.map(|f| f.0),
-            "full_model_stance_frames": full_frames.map(|f| f.1),
-            "prior": args.prior.terms().label(),
-            "prior_frames": prior.as_ref().map(|p| p.frames),
-            "activation_max": reduction.activation_max,
-            "groups": groups,
-        });
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        output::print_json(&ReduceJson {
+            activation_max: reduction.activation_max,
+            body_weight_n: f64::from(body_weight_n),
+            flexion_max_deg: reduce::FLEXION_MAX_DEG,
+            full_model_frames_solved: full_frames.map(|f| f.0),
+            full_model_stance_frames: full_frames.map(|f| f.1),
+            groups,
+            prior: args.prior.terms().label(),
+            prior_frames: prior.as_ref().map(|p| p.frames),
+            samples: reduce::SAMPLES,
+            weighting: weighting.label(),
+        })?;
     } else {
         println!(
             "reduced model of {} on {} ({} groups, 0–{}° in {} samples)",

@@ -1,5 +1,3 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use super::*;
 use crate::msk::test_support::{Rng, synthetic_reference};
 use genu_core::contact::LCP;
@@ -122,7 +120,7 @@ fn dof_count_is_twelve() {
     }
 }
 
-/// The SPP knee of the model reproduces the mechanism of `crate::spp`: at a feasible
+/// The SPP knee of the model reproduces the mechanism of `crate::contact_points::spp`: at a feasible
 /// configuration the thigh→shank pose satisfies the Feikes constraints (distance form).
 #[test]
 fn spp_knee_agrees_with_the_mechanism() {
