@@ -14,11 +14,11 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 
 use genu_host::contact_points::registration::fit::{FitSettings, Model, View, perturbed, register};
-use genu_host::contact_points::registration::projector::{Camera, Projector};
+use genu_host::contact_points::registration::projector::Camera;
 use genu_host::contact_points::registration::silhouette::{Sampling, Scratch};
 use genu_host::contact_points::registration::study::{self, StudySettings};
 use genu_host::contact_points::registration::subjects::scanner_poses;
-use genu_host::contact_points::registration::{EosGeometry, Target, synthetic};
+use genu_host::contact_points::registration::{EosGeometry, synthetic};
 
 fn fits(c: &mut Criterion) {
     let [Some(_), Some(_)] = [

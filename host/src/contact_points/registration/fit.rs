@@ -938,8 +938,6 @@ pub fn target_window(target: &Target, scale: u32) -> Window {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
-
     use super::*;
     use crate::contact_points::registration::eos::EosGeometry;
     use crate::contact_points::registration::projector::Camera;
