@@ -84,7 +84,7 @@ fn print_table(run: &squat::RegisterRun) {
         println!(
             "{:<12} {:>8.1} | {:>22} | {:>22}",
             p.label,
-            p.flexion_deg,
+            p.flexion_deg + 0.0, // -0.0 prints as 0.0
             bone(&p.femur),
             bone(&p.tibia)
         );

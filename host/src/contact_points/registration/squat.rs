@@ -25,7 +25,7 @@
 //! contact-config = "contact.toml"  # optional
 //! trajectory = "squat-trajectory.toml"  # optional: genu fit (needs contact)
 //!
-//! [fit]                          # optional: FitSettings (genu_host::registration::fit)
+//! [fit]                          # optional: fit::FitSettings
 //! restarts = 6
 //!
 //! [[posture]]

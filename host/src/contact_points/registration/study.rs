@@ -13,11 +13,22 @@
 //! 4. errors: the estimated pose against the true one at the knee centre, in the bone's own
 //!    axes (X AP, Y PD, Z ML): translation (mm) and rotation vector (deg); the contact points
 //!    (tibia frame, mm, per axis and compartment) and minimum distances of the estimated poses
-//!    ([`crate::contact_points::contact`], default `contact.toml`, on the model the registration used) against
-//!    those of the true poses and true meshes.
+//!    ([`crate::contact_points::contact`], default `contact.toml`, on the model the registration
+//!    used) against those of the true poses and true meshes.
 //!
 //! RMSEs pool the trials and postures of a (subject, condition); `by_flexion` keeps the postures
 //! apart. Everything is seeded ([`StudySettings::seed`]): a run repeats exactly.
+//!
+//! # What it shows, and why
+//! The fits' weakest direction is the tibia's rotation about its long axis (Y): both EOS views
+//! look horizontally, so a bone whose long axis is near the scan direction shows that rotation
+//! only through its outline's asymmetry. It is worst near extension (0–30°), where the tibia
+//! stands upright in the squat, and fades as it tilts (DM, 2 px dilation: 1.8° at 0°, 0.05° at
+//! 60°, almost all about Y). Turning the tibia about its axis carries the two compartments'
+//! contact points forwards and backwards, so under segmentation error the contact points err
+//! most in AP, the lateral compartment most, and least in ML, as the thesis reports. Shape
+//! error changes the articular surfaces themselves: the proximity patch then slides across the
+//! flat plateau and ML errors grow larger than AP ones.
 
 use std::path::Path;
 
