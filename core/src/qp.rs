@@ -83,6 +83,8 @@
 //! [`Solution`], [`Solver`]; internally `ldp` (the transform) and `ldl` (the factor).
 #![allow(non_snake_case)]
 
+mod diagonal;
+mod dual_newton;
 mod ldl;
 mod ldp;
 mod problem;
@@ -91,6 +93,8 @@ mod settings;
 mod solver;
 mod status;
 
+pub use diagonal::DiagonalProblem;
+pub use dual_newton::DualNewton;
 pub use problem::{ActiveSet, Problem, Side};
 pub use real::{Real, sqrtf};
 pub use settings::{Settings, SettingsError};

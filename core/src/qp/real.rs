@@ -39,6 +39,8 @@ pub trait Real:
     const DEFAULT_DUAL_TOL: Self;
     /// Default relative pivot threshold (see `Settings::pivot_tol`).
     const DEFAULT_PIVOT_TOL: Self;
+    /// Machine epsilon (the gap between 1 and the next value): the scale of one rounding.
+    const EPSILON: Self;
 
     /// Square root (`libm`).
     fn sqrt(self) -> Self;
@@ -78,6 +80,7 @@ impl Real for f32 {
     // A pivot below 1e-5 of its diagonal (an angle below ~3 mrad to the span of the working
     // set) is not resolvable in f32 once the Gram entries carry ~1e-7 relative error.
     const DEFAULT_PIVOT_TOL: Self = 1e-5;
+    const EPSILON: Self = f32::EPSILON;
 
     fn sqrt(self) -> Self {
         sqrtf(self)
@@ -136,6 +139,7 @@ impl Real for f64 {
     const DEFAULT_PRIMAL_TOL: Self = 1e-10;
     const DEFAULT_DUAL_TOL: Self = 1e-10;
     const DEFAULT_PIVOT_TOL: Self = 1e-10;
+    const EPSILON: Self = f64::EPSILON;
 
     fn sqrt(self) -> Self {
         libm::sqrt(self)

@@ -11,6 +11,7 @@
 )]
 
 mod analytic;
+mod dual_newton;
 mod factor;
 mod knee;
 mod oracle;

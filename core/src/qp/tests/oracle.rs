@@ -97,7 +97,7 @@ fn dense_solve(mut k: Vec<Vec<f64>>, mut r: Vec<f64>) -> Option<Vec<f64>> {
 /// The optimum found by enumeration.
 #[derive(Debug, Clone)]
 pub(super) struct Optimum<const N: usize> {
-    x: [f64; N],
+    pub(super) x: [f64; N],
     /// Forward-error scale of the optimal KKT system `K v = r` per unit roundoff:
     /// `κ∞(K) · (‖v‖∞ + ‖r‖∞ / ‖K‖∞)`; times ε it is the first-order error bound of one
     /// backward-stable solve in that precision.
@@ -106,7 +106,7 @@ pub(super) struct Optimum<const N: usize> {
 
 impl<const N: usize> Optimum<N> {
     /// The first-order error bound in a precision with unit roundoff `eps`.
-    fn bound(&self, eps: f64) -> f64 {
+    pub(super) fn bound(&self, eps: f64) -> f64 {
         self.error_scale * eps
     }
 }
@@ -250,7 +250,7 @@ pub(super) fn f64_allowance<const N: usize, const M: usize>(p: &Problem<f64, N, 
 /// The factor on the first-order bound: the solver chains several backward-stable stages
 /// (Cholesky, R⁻¹, U, LDLᵀ, back-substitution). Measured worst ratio: see
 /// `oracle_f32_error_budget`.
-const STAGES: f64 = 10.0;
+pub(super) const STAGES: f64 = 10.0;
 
 /// f64 solver against the oracle: same status, x within `1e-9 + STAGES · bound(ε64)` (1e-9
 /// for a well-posed problem), KKT conditions to matching tolerances.
@@ -319,9 +319,9 @@ fn agree_f32<const N: usize, const M: usize>(s: &Spec) -> Result<(f64, f64), Tes
 }
 
 /// See [`agree_f32`].
-const F32_X_BASE: f64 = 4e-4;
+pub(super) const F32_X_BASE: f64 = 4e-4;
 /// See [`agree_f32`].
-const F32_ILL_POSED: f64 = 1e-2;
+pub(super) const F32_ILL_POSED: f64 = 1e-2;
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
