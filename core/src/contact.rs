@@ -322,6 +322,19 @@ impl Trajectory {
         }
     }
 
+    /// `flexion_rad` clamped to the fitted range, and whether it was outside it (NaN passes
+    /// through unclamped). [`evaluate`](Self::evaluate) evaluates the points there.
+    pub fn clamp_flexion(&self, flexion_rad: f32) -> (f32, bool) {
+        // Not f32::clamp, which panics on an inverted or NaN range.
+        if flexion_rad < self.flexion_min_rad {
+            (self.flexion_min_rad, true)
+        } else if flexion_rad > self.flexion_max_rad {
+            (self.flexion_max_rad, true)
+        } else {
+            (flexion_rad, false)
+        }
+    }
+
     /// The contact points at `flexion_rad`, clamped to the fitted range.
     ///
     /// Outside `[flexion_min_rad, flexion_max_rad]` the points are those at the nearer end,
@@ -333,14 +346,7 @@ impl Trajectory {
         if !flexion_rad.is_finite() {
             return Err(ContactError::NonFiniteFlexion);
         }
-        // Not f32::clamp, which panics on an inverted or NaN range.
-        let (theta, clamped) = if flexion_rad < self.flexion_min_rad {
-            (self.flexion_min_rad, true)
-        } else if flexion_rad > self.flexion_max_rad {
-            (self.flexion_max_rad, true)
-        } else {
-            (flexion_rad, false)
-        };
+        let (theta, clamped) = self.clamp_flexion(flexion_rad);
         let sample = |path: &PointPath| {
             let mut s = path.sample(theta);
             if clamped {

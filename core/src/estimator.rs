@@ -41,8 +41,8 @@
 
 use crate::config::{ConfigError, DeviceConfig, Limits};
 use crate::contact::{ContactError, Trajectory};
-use crate::qp::{ActiveSet, Problem, Solver, Start, Status};
-use crate::reduced::{ROWS, ReducedModel};
+use crate::qp::{DiagonalProblem, DualNewton, Problem, Start, Status};
+use crate::reduced::{ModelError, ROWS, ReducedModel};
 use crate::wire::{estimate_flags, estimate_status};
 
 pub use crate::reduced::Sample;
@@ -147,6 +147,9 @@ impl<const K: usize> Estimate<K> {
         if matches!(self.status, EstimateStatus::Qp(_)) && self.start != Start::Warm {
             flags |= estimate_flags::COLD_START;
         }
+        if self.status == EstimateStatus::Qp(Status::MaxIterations) {
+            flags |= estimate_flags::BUDGET_EXCEEDED;
+        }
         flags
     }
 }
@@ -160,9 +163,15 @@ pub struct Estimator<const K: usize, const N: usize> {
     model: ReducedModel<K>,
     trajectory: Trajectory,
     limits: Limits,
-    solver: Solver<f32, N, ROWS>,
-    /// Active set of the last solved sample, and that sample.
-    warm: Option<(ActiveSet<N, ROWS>, Sample)>,
+    solver: DualNewton<f32, N, ROWS>,
+    /// The last sample's QP. Its rows are those of `rows_flexion_rad` (NaN: none yet).
+    qp: DiagonalProblem<f32, N, ROWS>,
+    /// The row scales `1/‖row‖` of those rows.
+    row_scale: [f32; ROWS],
+    /// The (clamped) flexion the rows were built at.
+    rows_flexion_rad: f32,
+    /// Multipliers of the last sample solved or stopped at the budget, and that sample.
+    warm: Option<([f32; ROWS], Sample)>,
     /// The last estimate whose status was `Solved` (zeros before the first).
     last_good: Estimate<K>,
 }
@@ -175,10 +184,10 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
     }
 
     /// Builds the estimator for `config` in `slot`, or reconfigures the one already there, in
-    /// place: on a device with 16 KiB of RAM a second 3.5 kB estimator (a temporary moved into
-    /// place) does not fit beside the first. The configuration is validated first; if it is
-    /// rejected `slot` is left exactly as it was (the old configuration stays active). Either
-    /// way the result starts like [`new`](Self::new) (cold, no last good estimate).
+    /// place: on a device with 16 KiB of RAM a second estimator (a temporary moved into
+    /// place) is RAM the loop does not have to spare. The configuration is validated first; if
+    /// it is rejected `slot` is left exactly as it was (the old configuration stays active).
+    /// Either way the result starts like [`new`](Self::new) (cold, no last good estimate).
     pub fn configure_in<'a>(
         slot: &'a mut Option<Self>,
         config: &DeviceConfig<K>,
@@ -191,6 +200,8 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
                 estimator.limits = config.limits;
                 // Checked by `check_config`: cannot fail here.
                 let _ = estimator.solver.set_settings(config.limits.settings());
+                estimator.qp = blank(&config.model);
+                estimator.rows_flexion_rad = f32::NAN;
                 estimator.reset();
                 estimator
             }
@@ -215,7 +226,10 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
             model: config.model,
             trajectory: config.trajectory,
             limits: config.limits,
-            solver: Solver::with_valid_settings(config.limits.settings()),
+            solver: DualNewton::with_valid_settings(config.limits.settings()),
+            qp: blank(&config.model),
+            row_scale: [1.0; ROWS],
+            rows_flexion_rad: f32::NAN,
             warm: None,
             last_good: Estimate::initial(EstimateStatus::Qp(Status::Solved)),
         }
@@ -234,12 +248,13 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
 
     /// Steps 1–3 of the [module docs](self): the reduced QP of `sample` and whether its flexion
     /// was clamped, or why there is none (a rejection, or `Qp(NumericalError)` for a model that
-    /// cannot build its QP). This is the QP [`step`](Self::step) solves; benchmarks and host
-    /// comparisons use it to solve the same sequence with other solvers.
-    pub fn problem(
+    /// cannot build its QP). This is the QP [`step`](Self::step) solves (built afresh here,
+    /// bit for bit what the step's kept rows give); benchmarks and host comparisons use it to
+    /// solve the same sequence with other solvers.
+    pub fn diagonal_problem(
         &self,
         sample: &Sample,
-    ) -> Result<(Problem<f32, N, ROWS>, bool), EstimateStatus> {
+    ) -> Result<(DiagonalProblem<f32, N, ROWS>, bool), EstimateStatus> {
         self.check(sample).map_err(EstimateStatus::Rejected)?;
         let contact = self
             .trajectory
@@ -252,34 +267,57 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
             })?;
         let problem = self
             .model
-            .problem::<N>(&contact, sample)
+            .diagonal_problem::<N>(&contact, sample)
             .map_err(|_| EstimateStatus::Qp(Status::NumericalError))?;
         Ok((problem, contact.clamped))
     }
 
+    /// [`diagonal_problem`](Self::diagonal_problem) as a dense [`Problem`] (for the general
+    /// solver and clarabel).
+    pub fn problem(
+        &self,
+        sample: &Sample,
+    ) -> Result<(Problem<f32, N, ROWS>, bool), EstimateStatus> {
+        self.diagonal_problem(sample)
+            .map(|(p, clamped)| (p.to_dense(), clamped))
+    }
+
     /// One sample in, one estimate out (the steps of the [module docs](self)). Never panics.
     pub fn step(&mut self, sample: &Sample) -> Estimate<K> {
-        let (problem, clamped) = match self.problem(sample) {
-            Ok(built) => built,
-            Err(status) => {
-                if matches!(status, EstimateStatus::Qp(_)) {
-                    self.warm = None;
-                }
-                return self.held(status, 0, Start::Cold, false);
-            }
-        };
+        if let Err(rejection) = self.check(sample) {
+            return self.held(EstimateStatus::Rejected(rejection), 0, Start::Cold, false);
+        }
+        let (theta, clamped) = self.trajectory.clamp_flexion(sample.flexion_rad);
+        if self.prepare(theta, sample).is_err() {
+            self.warm = None;
+            let status = EstimateStatus::Qp(Status::NumericalError);
+            return self.held(status, 0, Start::Cold, clamped);
+        }
         let warm = match &self.warm {
-            Some((set, previous)) if !self.jumped(previous, sample) => Some(set),
+            Some((y, previous)) if !self.jumped(previous, sample) => Some(y),
             _ => None,
         };
-        let solution = self.solver.solve(&problem, warm);
+        let solution = self.solver.solve(&self.qp, warm);
         let iterations = u16::try_from(solution.iterations).unwrap_or(u16::MAX);
-        if solution.status != Status::Solved {
-            self.warm = None;
-            let s = EstimateStatus::Qp(solution.status);
-            return self.held(s, iterations, solution.start, clamped);
+        match solution.status {
+            Status::Solved => {}
+            // The budget: hold, and resume from the iterate on the next sample.
+            Status::MaxIterations => {
+                self.warm = Some((solution.y, *sample));
+                let s = EstimateStatus::Qp(Status::MaxIterations);
+                return self.held(s, iterations, solution.start, clamped);
+            }
+            status => {
+                self.warm = None;
+                return self.held(
+                    EstimateStatus::Qp(status),
+                    iterations,
+                    solution.start,
+                    clamped,
+                );
+            }
         }
-        self.warm = Some((solution.active, *sample));
+        self.warm = Some((solution.y, *sample));
         let (medial_n, lateral_n, group_force_n) = self.model.forces(&solution.x);
         let estimate = Estimate {
             medial_n,
@@ -294,6 +332,23 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
         };
         self.last_good = estimate;
         estimate
+    }
+
+    /// Writes `sample`'s QP into `self.qp` at the clamped flexion `theta`: the rows only when
+    /// `theta` differs from the one they were built at (bit for bit: kept rows are the ones a
+    /// rebuild would give), the load terms always.
+    fn prepare(&mut self, theta: f32, sample: &Sample) -> Result<(), ModelError> {
+        if theta.to_bits() != self.rows_flexion_rad.to_bits() {
+            // Invalid until written whole.
+            self.rows_flexion_rad = f32::NAN;
+            let medial = self.trajectory.medial_tibia.sample(theta).position_m;
+            let lateral = self.trajectory.lateral_tibia.sample(theta).position_m;
+            self.row_scale = self
+                .model
+                .write_rows(&mut self.qp, theta, &medial, &lateral)?;
+            self.rows_flexion_rad = theta;
+        }
+        self.model.write_load(&mut self.qp, &self.row_scale, sample)
     }
 
     /// The last good forces with this step's outcome.
@@ -346,6 +401,14 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
     }
 }
 
+/// The model's QP with no rows yet ([`ReducedModel::blank_problem`]; `N = K + 2` is checked at
+/// compile time by [`Estimator::new`], so the fallback is never taken).
+fn blank<const K: usize, const N: usize>(model: &ReducedModel<K>) -> DiagonalProblem<f32, N, ROWS> {
+    model
+        .blank_problem()
+        .unwrap_or_else(|_| DiagonalProblem::new([1.0; N], [0.0; N]))
+}
+
 impl DefaultEstimator {
     /// [`step`](Estimator::step) of the default model as a non-generic function, so that it is
     /// compiled here, with genu-core's optimisation level: a firmware whose own crates are
@@ -361,7 +424,7 @@ impl DefaultEstimator {
 pub const DEFAULT_ESTIMATOR_BYTES: usize = core::mem::size_of::<DefaultEstimator>();
 
 const _: () = assert!(
-    DEFAULT_ESTIMATOR_BYTES == 3392,
+    DEFAULT_ESTIMATOR_BYTES == 2016,
     "DefaultEstimator changed size: update the docs"
 );
 

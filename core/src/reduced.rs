@@ -93,7 +93,7 @@ pub mod stand_in;
 use core::fmt;
 
 use crate::contact::{ContactPoints, PointPath, Trajectory};
-use crate::qp::{Problem, Real};
+use crate::qp::{DiagonalProblem, Problem, Real};
 
 /// Number of equality rows of the reduced QP (axial force, adduction and flexion moments).
 pub const ROWS: usize = 3;
@@ -287,30 +287,79 @@ impl<const K: usize> ReducedModel<K> {
     /// Index of `n_l` (lateral contact, body weights) in the QP variables.
     pub const LATERAL: usize = K + 1;
 
-    /// The QP of one sample, `Problem<f32, N, 3>` with `N = K + 2` (see the module docs).
-    ///
-    /// `contact` are the trajectory's points at the (clamped) flexion; the groups are evaluated
-    /// at `contact.flexion_rad` too, so the whole model sees one angle. The sample's flexion is
-    /// not read. Never panics; [`ModelError::DegenerateRow`] for NaN/∞ loads or a model that
-    /// [`validate`](Self::validate) would reject.
-    #[allow(non_snake_case)]
+    /// The QP of one sample as the dense `Problem<f32, N, 3>` with `N = K + 2` (the
+    /// [`diagonal_problem`](Self::diagonal_problem) with `H = diag(h)` and equal row sides),
+    /// for the general solver and host comparisons.
     pub fn problem<const N: usize>(
         &self,
         contact: &ContactPoints,
         sample: &Sample,
     ) -> Result<Problem<f32, N, ROWS>, ModelError> {
+        Ok(self.diagonal_problem(contact, sample)?.to_dense())
+    }
+
+    /// The QP of one sample, `DiagonalProblem<f32, N, 3>` with `N = K + 2` (see the module
+    /// docs): [`blank_problem`](Self::blank_problem), then [`write_rows`](Self::write_rows) at
+    /// the contact points' flexion and [`write_load`](Self::write_load).
+    ///
+    /// `contact` are the trajectory's points at the (clamped) flexion; the groups are evaluated
+    /// at `contact.flexion_rad` too, so the whole model sees one angle. The sample's flexion is
+    /// not read. Never panics; [`ModelError::DegenerateRow`] for NaN/∞ loads or a model that
+    /// [`validate`](Self::validate) would reject.
+    pub fn diagonal_problem<const N: usize>(
+        &self,
+        contact: &ContactPoints,
+        sample: &Sample,
+    ) -> Result<DiagonalProblem<f32, N, ROWS>, ModelError> {
+        let mut p = self.blank_problem()?;
+        let scale = self.write_rows(
+            &mut p,
+            contact.flexion_rad,
+            &contact.medial_tibia.position_m,
+            &contact.lateral_tibia.position_m,
+        )?;
+        self.write_load(&mut p, &scale, sample)?;
+        Ok(p)
+    }
+
+    /// The part of the QP that depends on the model alone: `h = (1, …, 1, w, w)`, the bounds
+    /// `0 ≤ a_j ≤ a_max` and `n_m, n_l ≥ 0`; rows, `f` and `b` zero.
+    pub fn blank_problem<const N: usize>(
+        &self,
+    ) -> Result<DiagonalProblem<f32, N, ROWS>, ModelError> {
         if N != K + 2 {
             return Err(ModelError::WrongSize);
         }
-        let theta = contact.flexion_rad;
-        let inv_w = 1.0 / self.body_weight_n;
-        let features = prior_features(sample, self.body_weight_n);
-        let mut f = [0.0f32; N];
-        for (slot, group) in f.iter_mut().zip(&self.groups) {
-            // `0 − a`, not `−a`: no prior gives +0, bit for bit the format-1 problem.
-            *slot = 0.0 - self.prior_activation(group, &features);
+        let h: [f32; N] = core::array::from_fn(|i| if i < K { 1.0 } else { self.contact_weight });
+        let mut p = DiagonalProblem::new(h, [0.0; N]);
+        for j in 0..N {
+            let upper = if j < K {
+                self.activation_max
+            } else {
+                f32::UNBOUNDED
+            };
+            p.set_bounds(j, 0.0, upper);
         }
-        let mut A = [[0.0f32; N]; ROWS];
+        Ok(p)
+    }
+
+    /// The part of the QP that depends on flexion alone: the three equality rows at
+    /// `flexion_rad` (the groups' lines of action, and the tibial contact points `medial_m` and
+    /// `lateral_m` there), each divided by its norm, written into `p.A`. Returns the row scales
+    /// `1/‖row‖` that [`write_load`](Self::write_load) applies to the right-hand sides.
+    #[allow(non_snake_case)]
+    pub fn write_rows<const N: usize>(
+        &self,
+        p: &mut DiagonalProblem<f32, N, ROWS>,
+        flexion_rad: f32,
+        medial_m: &[f32; 3],
+        lateral_m: &[f32; 3],
+    ) -> Result<[f32; ROWS], ModelError> {
+        if N != K + 2 {
+            return Err(ModelError::WrongSize);
+        }
+        let theta = flexion_rad;
+        let inv_w = 1.0 / self.body_weight_n;
         for (j, group) in self.groups.iter().enumerate() {
             let d_raw = group.direction.sample(theta).position_m;
             let len = norm(d_raw);
@@ -325,30 +374,16 @@ impl<const K: usize> ReducedModel<K> {
             let m = cross(r, d);
             let scale = group.f_max_n * inv_w;
             let column = [d[1] * scale, m[0] * scale, m[2] * scale];
-            for (row, value) in A.iter_mut().zip(column) {
+            for (row, value) in p.A.iter_mut().zip(column) {
                 if let Some(slot) = row.get_mut(j) {
                     *slot = value;
                 }
             }
         }
-        let cm = contact.medial_tibia.position_m;
-        let cl = contact.lateral_tibia.position_m;
+        let (cm, cl) = (medial_m, lateral_m);
         let contact_columns = [[-1.0, -1.0], [cm[2], cl[2]], [-cm[0], -cl[0]]];
-        let b_raw = [
-            sample.force_n[1] * inv_w,
-            sample.moment_nm[0] * inv_w,
-            sample.moment_nm[2] * inv_w,
-        ];
-        let mut H = [[0.0f32; N]; N];
-        for (i, row) in H.iter_mut().enumerate() {
-            if let Some(h) = row.get_mut(i) {
-                *h = if i < K { 1.0 } else { self.contact_weight };
-            }
-        }
-        let mut p = Problem::new(H, f);
-        for (i, ((mut row, [med, lat]), b)) in
-            A.into_iter().zip(contact_columns).zip(b_raw).enumerate()
-        {
+        let mut scales = [1.0f32; ROWS];
+        for ((row, [med, lat]), scale) in p.A.iter_mut().zip(contact_columns).zip(&mut scales) {
             if let Some(slot) = row.get_mut(K) {
                 *slot = med;
             }
@@ -356,24 +391,47 @@ impl<const K: usize> ReducedModel<K> {
                 *slot = lat;
             }
             let len = crate::qp::sqrtf(row.iter().map(|v| v * v).sum());
-            if !(len.is_finite() && b.is_finite()) {
+            if !len.is_finite() {
                 return Err(ModelError::DegenerateRow);
             }
             // A zero row (nothing acts about that axis) stays as it is: the solver keeps a
             // consistent one out (b = 0) and reports an inconsistent one as infeasible.
             let s = if len > 0.0 { 1.0 / len } else { 1.0 };
-            let scaled = row.map(|v| v * s);
-            p.set_equality(i, scaled, b * s);
+            for v in row.iter_mut() {
+                *v *= s;
+            }
+            *scale = s;
         }
-        for j in 0..N {
-            let upper = if j < K {
-                self.activation_max
-            } else {
-                f32::UNBOUNDED
-            };
-            p.set_bounds(j, 0.0, upper);
+        Ok(scales)
+    }
+
+    /// The part of the QP that depends on the sample's load: the prior in `f` and the balance
+    /// right-hand sides `b` (the load over `W`, times the row scales of
+    /// [`write_rows`](Self::write_rows)). [`ModelError::DegenerateRow`] for a NaN/∞ load.
+    pub fn write_load<const N: usize>(
+        &self,
+        p: &mut DiagonalProblem<f32, N, ROWS>,
+        row_scale: &[f32; ROWS],
+        sample: &Sample,
+    ) -> Result<(), ModelError> {
+        let inv_w = 1.0 / self.body_weight_n;
+        let features = prior_features(sample, self.body_weight_n);
+        for (slot, group) in p.f.iter_mut().zip(&self.groups) {
+            // `0 − a`, not `−a`: no prior gives +0, bit for bit the format-1 problem.
+            *slot = 0.0 - self.prior_activation(group, &features);
         }
-        Ok(p)
+        let b_raw = [
+            sample.force_n[1] * inv_w,
+            sample.moment_nm[0] * inv_w,
+            sample.moment_nm[2] * inv_w,
+        ];
+        for ((b, raw), &s) in p.b.iter_mut().zip(b_raw).zip(row_scale) {
+            if !raw.is_finite() {
+                return Err(ModelError::DegenerateRow);
+            }
+            *b = raw * s;
+        }
+        Ok(())
     }
 
     /// The prior activation `f̂_j / f_max,j` of `group` for `features` ([`prior_features`]),
@@ -382,8 +440,14 @@ impl<const K: usize> ReducedModel<K> {
     pub fn prior_activation(&self, group: &MuscleGroup, features: &[f32; PRIOR_TERMS]) -> f32 {
         let force: f32 = group.prior_n.iter().zip(features).map(|(c, x)| c * x).sum();
         let a = force / group.f_max_n;
-        // `max` first: NaN becomes 0.
-        a.max(0.0).min(self.activation_max)
+        // Comparisons rather than `max`/`min`, which are library calls on the Cortex-M4F; the
+        // same values (NaN becomes 0, −0 stays −0).
+        let a = if a >= 0.0 { a } else { 0.0 };
+        if a < self.activation_max {
+            a
+        } else {
+            self.activation_max
+        }
     }
 
     /// Contact forces (N) and group forces (N) from a QP solution `x` (activations and body

@@ -5,7 +5,7 @@
 
 use super::*;
 use crate::contact::LCP;
-use crate::qp::Settings;
+use crate::qp::{DualNewton, Settings, Solver};
 use crate::reduced::stand_in;
 use proptest::prelude::*;
 
@@ -42,11 +42,24 @@ fn a_step_is_the_reduced_qp_solved_cold() {
 
     let model = stand_in::model(BODY_WEIGHT_N);
     let p = model
-        .problem::<12>(&LCP.evaluate(s.flexion_rad).unwrap(), &s)
+        .diagonal_problem::<12>(&LCP.evaluate(s.flexion_rad).unwrap(), &s)
         .unwrap();
-    let direct = Solver::<f32, 12, 3>::new(Settings::default())
+    let direct = DualNewton::<f32, 12, 3>::new(Settings::default())
         .unwrap()
         .solve(&p, None);
+    // The active-set solver on the dense form agrees within the f32 tolerance of the clarabel
+    // comparisons (max(0.05 N, 1e-4 relative)).
+    let active = Solver::<f32, 12, 3>::new(Settings::default())
+        .unwrap()
+        .solve(&p.to_dense(), None);
+    let w = f64::from(BODY_WEIGHT_N);
+    for k in 10..12 {
+        let (a, b) = (f64::from(direct.x[k]) * w, f64::from(active.x[k]) * w);
+        assert!(
+            (a - b).abs() <= 0.05f64.max(1e-4 * b.abs()),
+            "{a} N vs {b} N"
+        );
+    }
     let (m, l, g) = model.forces(&direct.x);
     assert_eq!(
         bits(&e),

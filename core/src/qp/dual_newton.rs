@@ -96,27 +96,101 @@ struct Point<T, const N: usize, const M: usize> {
     r: [T; M],
     /// `|b| + Σ_i |A_ki x_i|` per row: the magnitudes that round into `r`.
     mag: [T; M],
-    /// Per row, the rounding of computing `r` from `x`: 8 ε of `mag`.
-    floor: [T; M],
-    /// The dual function `g(y) = Σ_i h_i x_i (½ x_i − v_i) − bᵀy`.
-    dual: T,
-    /// The sum of the magnitudes of `dual`'s terms (its rounding is a few ε of this).
-    dual_mag: T,
+    /// The dual value and the magnitude of its terms, once [`dual`](Self::dual) computed them
+    /// at this point (`None` after [`evaluate`](Self::evaluate)).
+    dual: Option<(T, T)>,
 }
 
 impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
-    /// Whether every residual is within its rounding floor: `y` is optimal as far as this
-    /// precision can tell.
-    fn converged(&self) -> bool {
-        self.r.iter().zip(&self.floor).all(|(&r, &f)| r.abs() <= f)
+    fn new() -> Self {
+        Self {
+            v: [T::ZERO; N],
+            x: [T::ZERO; N],
+            free: [false; N],
+            r: [T::ZERO; M],
+            mag: [T::ZERO; M],
+            dual: None,
+        }
     }
 
-    /// Whether the dual here is not below `other`'s by more than the rounding of the two
-    /// (8 ε of their terms): a step the line search made rise in exact arithmetic.
-    fn no_worse_than(&self, other: &Self) -> bool {
+    /// Whether every residual is within the rounding of computing it (8 ε of `mag`): `y` is
+    /// optimal as far as this precision can tell.
+    fn converged(&self) -> bool {
         let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
-        let noise = eight * T::EPSILON * (self.dual_mag + other.dual_mag);
-        self.dual >= other.dual - noise
+        let ulp = eight * T::EPSILON;
+        self.r
+            .iter()
+            .zip(&self.mag)
+            .all(|(&r, &m)| r.abs() <= ulp * m)
+    }
+
+    /// Whether every residual is within the rounding `x(y)` itself carries at `y`: 8 ε of the
+    /// row's terms, plus each free variable's `|A_ki|` times the rounding of
+    /// `x_i = −(f_i + Σ_m A_mi y_m) / h_i` (8 ε of that sum's terms over `h_i`). Where `h_i` is
+    /// small this is well above [`converged`](Self::converged)'s floor; it judges the result of
+    /// an exact Newton step, which no further step could improve.
+    fn at_noise_floor(&self, p: &DiagonalProblem<T, N, M>, hinv: &[T; N], y: &[T; M]) -> bool {
+        let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
+        let ulp = eight * T::EPSILON;
+        let mut floor = self.mag.map(|m| ulp * m);
+        for i in 0..N {
+            if !self.free[i] {
+                continue;
+            }
+            let mut terms = p.f[i].abs();
+            for k in 0..M {
+                terms += (p.A[k][i] * y[k]).abs();
+            }
+            let noise = ulp * terms * hinv[i];
+            for k in 0..M {
+                floor[k] += p.A[k][i].abs() * noise;
+            }
+        }
+        self.r.iter().zip(&floor).all(|(&r, &f)| r.abs() <= f)
+    }
+
+    /// Whether nothing overflowed: `x` is clamped to finite bounds, so it is NaN only where
+    /// `v` is, and a NaN in `x` reaches every residual.
+    fn is_finite(&self) -> bool {
+        all_finite(&self.r)
+    }
+
+    /// The dual function `g(y) = Σ_i h_i x_i (½ x_i − v_i) − bᵀy` here, and the sum of its
+    /// terms' magnitudes (its rounding is a few ε of that); computed once per point.
+    fn dual(&mut self, p: &DiagonalProblem<T, N, M>, y: &[T; M]) -> (T, T) {
+        if let Some(known) = self.dual {
+            return known;
+        }
+        let half = T::ONE / (T::ONE + T::ONE);
+        let (mut g, mut mag) = (T::ZERO, T::ZERO);
+        for i in 0..N {
+            let term = p.h[i] * self.x[i] * (half * self.x[i] - self.v[i]);
+            g += term;
+            mag += term.abs();
+        }
+        for k in 0..M {
+            let by = p.b[k] * y[k];
+            g -= by;
+            mag += by.abs();
+        }
+        self.dual = Some((g, mag));
+        (g, mag)
+    }
+
+    /// Whether the dual here (at `y`) is not below `other`'s (at `other_y`) by more than the
+    /// rounding of the two (8 ε of their terms): a step the line search made rise in exact
+    /// arithmetic.
+    fn no_worse_than(
+        &mut self,
+        y: &[T; M],
+        other: &mut Self,
+        other_y: &[T; M],
+        p: &DiagonalProblem<T, N, M>,
+    ) -> bool {
+        let (g, mag) = self.dual(p, y);
+        let (g_other, mag_other) = other.dual(p, other_y);
+        let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
+        g >= g_other - eight * T::EPSILON * (mag + mag_other)
     }
 }
 
@@ -144,11 +218,10 @@ enum Step<T> {
 }
 
 /// How one attempt (warm or cold) ended.
-struct Outcome<T, const N: usize, const M: usize> {
+struct Outcome<T, const M: usize> {
     status: Status,
     iterations: u32,
     y: [T; M],
-    point: Point<T, N, M>,
 }
 
 impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
@@ -206,10 +279,13 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
             return Solution::empty(Status::NumericalError);
         }
         let total = self.settings.max_iterations;
+        // Two points, evaluated in place: the current one and the candidate of a step.
+        let mut a = Point::new();
+        let mut b = Point::new();
         let (outcome, start) = match warm.filter(|y| all_finite(y)) {
             Some(y0) => {
                 let cap = self.settings.warm_max_iterations.min(total);
-                let warm = self.attempt(p, &hinv, *y0, cap);
+                let warm = self.attempt(p, &hinv, *y0, cap, &mut a, &mut b);
                 let left = total.saturating_sub(warm.iterations);
                 match warm.status {
                     Status::Solved | Status::Infeasible => (warm, Start::Warm),
@@ -217,18 +293,22 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
                     // iterate is where the next call resumes).
                     _ if left == 0 => (warm, Start::Warm),
                     _ => {
-                        let mut cold = self.attempt(p, &hinv, [T::ZERO; M], left);
+                        let mut cold = self.attempt(p, &hinv, [T::ZERO; M], left, &mut a, &mut b);
                         cold.iterations = cold.iterations.saturating_add(warm.iterations);
                         (cold, Start::ColdAfterWarm)
                     }
                 }
             }
-            None => (self.attempt(p, &hinv, [T::ZERO; M], total), Start::Cold),
+            None => {
+                let cold = self.attempt(p, &hinv, [T::ZERO; M], total, &mut a, &mut b);
+                (cold, Start::Cold)
+            }
         };
-        solution(p, &outcome, start)
+        solution(p, &outcome, &a, start)
     }
 
-    /// One attempt from `y` with at most `cap` steps.
+    /// One attempt from `y` with at most `cap` steps; its final point is left in `here`
+    /// (`there` is scratch).
     ///
     /// A step is taken only if the dual does not fall by more than rounding: one after which it
     /// does, which only rounding can cause (a problem this precision cannot resolve), ends the
@@ -241,72 +321,52 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
         hinv: &[T; N],
         mut y: [T; M],
         cap: u32,
-    ) -> Outcome<T, N, M> {
+        here: &mut Point<T, N, M>,
+        there: &mut Point<T, N, M>,
+    ) -> Outcome<T, M> {
         let mut iterations = 0;
         let mut exact = false;
-        let mut point = evaluate(p, hinv, &y);
-        loop {
-            let status = if !(all_finite(&point.x) && all_finite(&point.r)) {
+        // `point` and `candidate` swap roles after each step (the references, not the data).
+        let (mut point, mut candidate) = (&mut *here, &mut *there);
+        let mut in_here = true;
+        point.evaluate(p, hinv, &y);
+        let status = loop {
+            let status = if !point.is_finite() {
                 Some(Status::NumericalError)
             } else if exact || point.converged() {
-                Some(self.checked(&point))
+                Some(self.checked(point))
             } else if iterations >= cap {
                 Some(Status::MaxIterations)
             } else {
                 None
             };
             if let Some(status) = status {
-                return Outcome {
-                    status,
-                    iterations,
-                    y,
-                    point,
-                };
+                break status;
             }
-            let (dir, kind) = self.direction(p, hinv, &point);
+            let (dir, kind) = self.direction(p, hinv, point);
             iterations += 1;
-            let step = line_search(p, hinv, &point, &dir, kind, self.settings.primal_tol);
+            let step = line_search(p, hinv, point, &dir, kind, self.settings.primal_tol);
             let t = match step {
-                Step::Exact => Ok(T::ONE),
-                Step::To(t) => Ok(t),
-                Step::Unbounded => Err(Status::Infeasible),
-                Step::Stalled => Err(self.checked(&point)),
+                Step::Exact => T::ONE,
+                Step::To(t) => t,
+                Step::Unbounded => break Status::Infeasible,
+                Step::Stalled => break self.checked(point),
             };
             let mut next = y;
-            if let Ok(t) = t {
-                for (yk, &dk) in next.iter_mut().zip(&dir) {
-                    *yk += t * dk;
-                }
+            for (yk, &dk) in next.iter_mut().zip(&dir) {
+                *yk += t * dk;
             }
             // Multipliers beyond 1/ε of a unit-scaled problem carry no digit of the problem
             // (f + Aᵀy loses f entirely): the dual grows without bound as far as this precision
             // can tell, the problem is infeasible (or too close to it to solve).
             let far = T::ONE / T::EPSILON;
-            let t = t.and_then(|t| {
-                #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is beyond too
-                let beyond = next.iter().any(|v| !(v.abs() < far));
-                if beyond {
-                    Err(Status::Infeasible)
-                } else {
-                    Ok(t)
-                }
-            });
-            let candidate = evaluate(p, hinv, &next);
-            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is no increase
-            let status = match t {
-                Err(status) => Some(status),
-                Ok(_) if step != Step::Exact && !candidate.no_worse_than(&point) => {
-                    Some(self.checked(&point))
-                }
-                Ok(_) => None,
-            };
-            if let Some(status) = status {
-                return Outcome {
-                    status,
-                    iterations,
-                    y,
-                    point,
-                };
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is beyond too
+            if next.iter().any(|v| !(v.abs() < far)) {
+                break Status::Infeasible;
+            }
+            candidate.evaluate(p, hinv, &next);
+            if step != Step::Exact && !candidate.no_worse_than(&next, point, &y, p) {
+                break self.checked(point);
             }
             // An exact step ends the solve when its residual shows the linear algebra was
             // accurate (reduced to √ε of the residual before it) or that nothing more can be
@@ -316,10 +376,21 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
                 let before = point.r.iter().fold(T::ZERO, |m, v| max(m, v.abs()));
                 let after = candidate.r.iter().fold(T::ZERO, |m, v| max(m, v.abs()));
                 let half = T::ONE / (T::ONE + T::ONE);
-                after <= T::EPSILON.sqrt() * before || after >= half * before
+                after <= T::EPSILON.sqrt() * before
+                    || after >= half * before
+                    || candidate.at_noise_floor(p, hinv, &next)
             };
             y = next;
-            point = candidate;
+            core::mem::swap(&mut point, &mut candidate);
+            in_here = !in_here;
+        };
+        if !in_here {
+            *here = *there;
+        }
+        Outcome {
+            status,
+            iterations,
+            y,
         }
     }
 
@@ -365,6 +436,12 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
                 g[j][k] = g[k][j];
             }
         }
+        // Fast path: unpivoted LDLᵀ, backward stable for a positive definite G, taken when no
+        // pivot falls below 2⁻¹⁰ of its diagonal entry (the knee's free sets stay above 7e-3
+        // on JW's streams). Below that, a pivoted factor decides the rank.
+        if let Some(dir) = newton_unpivoted(&g, &point.r) {
+            return (dir, Direction::Newton);
+        }
         let factor = Factor::new(&g, rounding());
         if factor.rank == M {
             return (factor.solve(&point.r), Direction::Newton);
@@ -382,6 +459,49 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
         }
         (span.newton(p, hinv, point), Direction::Newton)
     }
+}
+
+/// `G⁻¹ r` by unpivoted `G = L D Lᵀ`, or `None` if a pivot is at most 2⁻¹⁰ of its diagonal
+/// entry (or not positive).
+fn newton_unpivoted<T: Real, const M: usize>(g: &[[T; M]; M], r: &[T; M]) -> Option<[T; M]> {
+    let floor = T::from_f64(1.0 / 1024.0);
+    let mut l = [[T::ZERO; M]; M];
+    let mut d = [T::ZERO; M];
+    let mut dinv = [T::ZERO; M];
+    for j in 0..M {
+        let mut dj = g[j][j];
+        for k in 0..j {
+            dj -= l[j][k] * l[j][k] * d[k];
+        }
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN fails
+        if !(dj > floor * g[j][j]) {
+            return None;
+        }
+        d[j] = dj;
+        dinv[j] = T::ONE / dj;
+        for i in j + 1..M {
+            let mut s = g[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = s * dinv[j];
+        }
+    }
+    let mut w = *r;
+    for i in 0..M {
+        for k in 0..i {
+            w[i] -= l[i][k] * w[k];
+        }
+    }
+    for j in 0..M {
+        w[j] *= dinv[j];
+    }
+    for i in (0..M).rev() {
+        for k in i + 1..M {
+            w[i] -= l[k][i] * w[k];
+        }
+    }
+    Some(w)
 }
 
 /// 64 ε: the relative size of a quantity that is rounding, not data (a pivot of G against its
@@ -421,7 +541,7 @@ impl<T: Real, const M: usize> Factor<T, M> {
             }
             let pivot = sym[pick][pick];
             #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is no pivot
-            if !(pivot > T::ZERO && pivot > drop * largest) {
+            if !(pivot > T::ZERO && pivot > drop * largest) || pick >= M {
                 break;
             }
             sym.swap(j, pick);
@@ -447,7 +567,9 @@ impl<T: Real, const M: usize> Factor<T, M> {
 
     /// `Pᵀ L⁻ᵀ D⁺ L⁻¹ P r` (the dropped pivots' components zero).
     fn solve(&self, r: &[T; M]) -> [T; M] {
-        let mut w: [T; M] = core::array::from_fn(|j| r[self.perm[j]]);
+        // (`perm` holds 0..M; `get` keeps the index check from becoming a panic path.)
+        let mut w: [T; M] =
+            core::array::from_fn(|j| r.get(self.perm[j]).copied().unwrap_or(T::ZERO));
         for i in 0..M {
             for k in 0..i {
                 w[i] -= self.l[i][k] * w[k];
@@ -466,8 +588,10 @@ impl<T: Real, const M: usize> Factor<T, M> {
             }
         }
         let mut out = [T::ZERO; M];
-        for j in 0..M {
-            out[self.perm[j]] = w[j];
+        for (&j, &wj) in self.perm.iter().zip(&w) {
+            if let Some(slot) = out.get_mut(j) {
+                *slot = wj;
+            }
         }
         out
     }
@@ -496,7 +620,10 @@ impl<T: Real, const M: usize> Span<T, M> {
         for _ in 0..M {
             let mut best = T::ZERO;
             let mut pick = [T::ZERO; M];
-            for i in (0..N).filter(|&i| point.free[i]) {
+            for i in 0..N {
+                if !point.free[i] {
+                    continue;
+                }
                 let mut c = scaled_column(p, hinv, i);
                 let own = dot_m(&c, &c);
                 span.remove_from(&mut c);
@@ -511,7 +638,10 @@ impl<T: Real, const M: usize> Span<T, M> {
                 break;
             }
             let inv = T::ONE / best.sqrt();
-            span.basis[span.rank] = pick.map(|v| v * inv);
+            let Some(slot) = span.basis.get_mut(span.rank) else {
+                break;
+            };
+            *slot = pick.map(|v| v * inv);
             span.rank += 1;
         }
         span
@@ -538,33 +668,30 @@ impl<T: Real, const M: usize> Span<T, M> {
     ) -> [T; M] {
         let k = self.rank;
         let mut gh = [[T::ZERO; M]; M];
-        for i in (0..N).filter(|&i| point.free[i]) {
+        for i in 0..N {
+            if !point.free[i] {
+                continue;
+            }
             let c = scaled_column(p, hinv, i);
-            let proj: [T; M] = core::array::from_fn(|j| {
-                if j < k {
-                    dot_m(&self.basis[j], &c)
-                } else {
-                    T::ZERO
-                }
-            });
-            for j in 0..k {
-                for m in 0..k {
-                    gh[j][m] += proj[j] * proj[m];
+            let mut proj = [T::ZERO; M];
+            for (pj, q) in proj.iter_mut().zip(&self.basis).take(k) {
+                *pj = dot_m(q, &c);
+            }
+            for (row, &pj) in gh.iter_mut().zip(&proj).take(k) {
+                for (g, &pm) in row.iter_mut().zip(&proj).take(k) {
+                    *g += pj * pm;
                 }
             }
         }
-        let rhs: [T; M] = core::array::from_fn(|j| {
-            if j < k {
-                dot_m(&self.basis[j], &point.r)
-            } else {
-                T::ZERO
-            }
-        });
+        let mut rhs = [T::ZERO; M];
+        for (rj, q) in rhs.iter_mut().zip(&self.basis).take(k) {
+            *rj = dot_m(q, &point.r);
+        }
         let u = Factor::new(&gh, T::ZERO).solve(&rhs);
         let mut dir = [T::ZERO; M];
-        for j in 0..k {
-            for m in 0..M {
-                dir[m] += u[j] * self.basis[j][m];
+        for (&uj, q) in u.iter().zip(&self.basis).take(k) {
+            for (d, &qm) in dir.iter_mut().zip(q) {
+                *d += uj * qm;
             }
         }
         dir
@@ -577,8 +704,12 @@ fn scaled_column<T: Real, const N: usize, const M: usize>(
     hinv: &[T; N],
     i: usize,
 ) -> [T; M] {
-    let scale = hinv[i].sqrt();
-    core::array::from_fn(|k| p.A[k][i] * scale)
+    let scale = hinv.get(i).map_or(T::ZERO, |v| v.sqrt());
+    let mut c = [T::ZERO; M];
+    for (ck, row) in c.iter_mut().zip(&p.A) {
+        *ck = row.get(i).map_or(T::ZERO, |&a| a * scale);
+    }
+    c
 }
 
 fn dot_m<T: Real, const M: usize>(a: &[T; M], b: &[T; M]) -> T {
@@ -589,61 +720,39 @@ fn dot_m<T: Real, const M: usize>(a: &[T; M], b: &[T; M]) -> T {
     s
 }
 
-/// `x(y)`, its free set, residual, rounding floor and dual value.
-fn evaluate<T: Real, const N: usize, const M: usize>(
-    p: &DiagonalProblem<T, N, M>,
-    hinv: &[T; N],
-    y: &[T; M],
-) -> Point<T, N, M> {
-    let mut point = Point {
-        v: [T::ZERO; N],
-        x: [T::ZERO; N],
-        free: [false; N],
-        r: [T::ZERO; M],
-        mag: [T::ZERO; M],
-        floor: [T::ZERO; M],
-        dual: T::ZERO,
-        dual_mag: T::ZERO,
-    };
-    let half = T::ONE / (T::ONE + T::ONE);
-    let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
-    let ulp = eight * T::EPSILON;
-    for i in 0..N {
-        let mut c = p.f[i];
-        for (row, &yk) in p.A.iter().zip(y) {
-            c += row[i] * yk;
-        }
-        let v = -(c * hinv[i]);
-        let (lo, hi) = (p.x_lower[i], p.x_upper[i]);
-        point.v[i] = v;
-        point.x[i] = if v <= lo {
-            lo
-        } else if v >= hi {
-            hi
-        } else {
-            v
-        };
-        point.free[i] = lo < v && v < hi;
-        let term = p.h[i] * point.x[i] * (half * point.x[i] - v);
-        point.dual += term;
-        point.dual_mag += term.abs();
-    }
-    for (&b, &yk) in p.b.iter().zip(y) {
-        point.dual -= b * yk;
-        point.dual_mag += (b * yk).abs();
-    }
-    for k in 0..M {
-        let (mut s, mut m) = (T::ZERO, p.b[k].abs());
+impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
+    /// This point set to `x(y)`, its free set and residual.
+    fn evaluate(&mut self, p: &DiagonalProblem<T, N, M>, hinv: &[T; N], y: &[T; M]) {
         for i in 0..N {
-            let a = p.A[k][i];
-            s += a * point.x[i];
-            m += (a * point.x[i]).abs();
+            let mut c = p.f[i];
+            for k in 0..M {
+                c += p.A[k][i] * y[k];
+            }
+            let v = -(c * hinv[i]);
+            let (lo, hi) = (p.x_lower[i], p.x_upper[i]);
+            let (x, free) = if v <= lo {
+                (lo, false)
+            } else if v >= hi {
+                (hi, false)
+            } else {
+                (v, lo < v && v < hi)
+            };
+            self.v[i] = v;
+            self.x[i] = x;
+            self.free[i] = free;
         }
-        point.r[k] = s - p.b[k];
-        point.mag[k] = m;
-        point.floor[k] = ulp * m;
+        for k in 0..M {
+            let (mut s, mut m) = (T::ZERO, p.b[k].abs());
+            for i in 0..N {
+                let ax = p.A[k][i] * self.x[i];
+                s += ax;
+                m += ax.abs();
+            }
+            self.r[k] = s - p.b[k];
+            self.mag[k] = m;
+        }
+        self.dual = None;
     }
-    point
 }
 
 /// The exact line search along `dir` from `point` (module docs, step 4).
@@ -664,75 +773,108 @@ fn line_search<T: Real, const N: usize, const M: usize>(
     if !(slope0 > T::ZERO) {
         return Step::Stalled;
     }
-    // Per variable: s_i = a_i·Δ, and the interval [t_in, t_out) of t on which v_i(y + tΔ),
-    // moving at −s_i/h_i, is inside its bounds (t_in = never: its state never changes), and the
-    // bound it leaves through.
+    // s_i = a_i·Δ: v_i(y + tΔ) = v_i − t s_i / h_i.
     let mut s = [T::ZERO; N];
-    let mut t_in = [never; N];
+    for i in 0..N {
+        for k in 0..M {
+            s[i] += p.A[k][i] * dir[k];
+        }
+    }
+    // The Newton step is exact when no variable changes state on the way: v_i moves linearly,
+    // so it is enough that each is below, inside or above its bounds at t = 1 as at t = 0.
+    // (The usual last step: decided without the breakpoints.)
+    if kind == Direction::Newton {
+        let side = |v: T, lo: T, hi: T| {
+            if v <= lo {
+                0u8
+            } else if v >= hi {
+                2
+            } else {
+                1
+            }
+        };
+        let moved = (0..N).any(|i| {
+            let (lo, hi, v) = (p.x_lower[i], p.x_upper[i], point.v[i]);
+            side(v, lo, hi) != side(v - s[i] * hinv[i], lo, hi)
+        });
+        if !moved {
+            return Step::Exact;
+        }
+    }
+    // Per variable, the interval [t_in, t_out) of t on which v_i is inside its bounds
+    // (`Inert`: its state never changes), and the bound it leaves through.
     let mut t_out = [never; N];
     let mut exit = [T::ZERO; N];
-    let mut first = never;
+    let mut state = [Piece::Inert; N];
+    // The time of each variable's next breakpoint: t_in, then t_out, then never.
+    let mut next_at = [never; N];
     // A column orthogonal to Δ up to the rounding of its dot product is orthogonal: its
     // variable does not move (else an unbounded variable "free forever" along a certificate of
     // infeasibility would give φ' a rounding-level slope, and the root a step of 1e28). An
-    // ascent direction lies in G's null space (its pivot was at rounding level), orthogonal to
-    // every free column: the free variables do not move along it.
+    // ascent direction lies in G's null space, orthogonal to every free column: the free
+    // variables do not move along it.
     let four = T::ONE + T::ONE + T::ONE + T::ONE;
     let noise = four * four * T::EPSILON;
+    // φ'(τ) = α − β τ on the current piece, from τ = 0.
+    let (mut alpha, mut beta, mut inside) = (slope0, T::ZERO, 0usize);
     for i in 0..N {
-        let (mut si, mut mag) = (T::ZERO, T::ZERO);
-        for (row, &d) in p.A.iter().zip(dir) {
-            si += row[i] * d;
-            mag += (row[i] * d).abs();
-        }
-        if si.abs() <= noise * mag || (kind == Direction::Ascent && point.free[i]) {
-            si = T::ZERO;
-        }
-        s[i] = si;
-        let rate = -(si * hinv[i]);
         let (lo, hi, v) = (p.x_lower[i], p.x_upper[i], point.v[i]);
-        if rate > T::ZERO && v < hi {
-            t_in[i] = if v <= lo { (lo - v) / rate } else { T::ZERO };
+        // (Only a side that is absent lets a variable stay free for ever.)
+        if !(lo > -T::UNBOUNDED && hi < T::UNBOUNDED) {
+            let mut mag = T::ZERO;
+            for k in 0..M {
+                mag += (p.A[k][i] * dir[k]).abs();
+            }
+            if s[i].abs() <= noise * mag {
+                s[i] = T::ZERO;
+            }
+        }
+        if kind == Direction::Ascent && point.free[i] {
+            s[i] = T::ZERO;
+        }
+        let si = s[i];
+        let rate = -(si * hinv[i]);
+        let t_in = if rate > T::ZERO && v < hi {
             if hi < T::UNBOUNDED {
                 t_out[i] = (hi - v) / rate;
             }
             exit[i] = hi;
+            if v <= lo { (lo - v) / rate } else { T::ZERO }
         } else if rate < T::ZERO && v > lo {
-            t_in[i] = if v >= hi { (hi - v) / rate } else { T::ZERO };
             if lo > -T::UNBOUNDED {
                 t_out[i] = (lo - v) / rate;
             }
             exit[i] = lo;
-        }
-        let event = if point.free[i] { t_out[i] } else { t_in[i] };
-        if event < first {
-            first = event;
-        }
+            if v >= hi { (hi - v) / rate } else { T::ZERO }
+        } else {
+            continue;
+        };
+        state[i] = if t_in > T::ZERO {
+            next_at[i] = t_in;
+            Piece::Before
+        } else if t_out[i] > T::ZERO {
+            alpha += si * (v - point.x[i]);
+            beta += si * si * hinv[i];
+            inside += 1;
+            next_at[i] = t_out[i];
+            Piece::Inside
+        } else {
+            alpha += si * (exit[i] - point.x[i]);
+            Piece::After
+        };
     }
-    if kind == Direction::Newton && first > T::ONE {
-        return Step::Exact;
-    }
-    // φ'(τ) = α − β τ on the piece [t, next); each round moves to the next breakpoint.
+    // Walk the breakpoints in order: at each one a variable enters its interval (φ' gains its
+    // slope) or leaves it (φ' loses it, and keeps its value at the bound).
     let mut t = T::ZERO;
     for _ in 0..2 * N + 2 {
-        let mut alpha = slope0;
-        let mut beta = T::ZERO;
-        let mut next = never;
-        for i in 0..N {
-            if t_in[i] >= never {
-                continue;
-            }
-            if t < t_in[i] {
-                next = min(next, t_in[i]);
-            } else if t < t_out[i] {
-                alpha += s[i] * (point.v[i] - point.x[i]);
-                beta += s[i] * s[i] * hinv[i];
-                next = min(next, t_out[i]);
-            } else {
-                alpha += s[i] * (exit[i] - point.x[i]);
+        let (mut next, mut who) = (never, N);
+        for (i, &at) in next_at.iter().enumerate() {
+            if at < next {
+                next = at;
+                who = i;
             }
         }
-        // φ'(τ) = α − β τ on this piece: its root, if it comes before the next breakpoint.
+        // The root of α − β τ, if it comes before the next breakpoint.
         if beta > T::ZERO {
             let root = alpha / beta;
             if root <= next {
@@ -741,7 +883,7 @@ fn line_search<T: Real, const N: usize, const M: usize>(
         } else if alpha <= T::ZERO || !alpha.is_finite() {
             return Step::To(t);
         }
-        if next >= never {
+        if next >= never || who >= N {
             // Beyond the last breakpoint φ' stays at α: every x in the box has
             // Δᵀ(Ax − b) ≥ α, so ‖Ax − b‖∞ ≥ α / ‖Δ‖₁. Infeasible if that exceeds the
             // tolerance; otherwise the rise is rounding, and the maximiser is here.
@@ -753,18 +895,59 @@ fn line_search<T: Real, const N: usize, const M: usize>(
             };
         }
         t = next;
+        let (si, x0) = (s[who], point.x[who]);
+        match state[who] {
+            Piece::Before if t_out[who] > t => {
+                alpha += si * (point.v[who] - x0);
+                beta += si * si * hinv[who];
+                inside += 1;
+                state[who] = Piece::Inside;
+                next_at[who] = t_out[who];
+            }
+            // Enters and leaves at once (a fixed variable crossing): only its value moves.
+            Piece::Before => {
+                alpha += si * (exit[who] - x0);
+                state[who] = Piece::After;
+                next_at[who] = never;
+            }
+            Piece::Inside => {
+                alpha += si * (exit[who] - point.v[who]);
+                beta -= si * si * hinv[who];
+                inside = inside.saturating_sub(1);
+                state[who] = Piece::After;
+                next_at[who] = never;
+            }
+            Piece::After | Piece::Inert => next_at[who] = never,
+        }
+        // No variable inside: no slope, exactly (not the rounding its updates left).
+        if inside == 0 || beta < T::ZERO {
+            beta = T::ZERO;
+        }
     }
     Step::To(t)
+}
+
+/// Where a variable is on the line search's ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Piece {
+    /// Held at its starting value, until `t_in`.
+    Before,
+    /// Free, until `t_out`.
+    Inside,
+    /// Held at its exit bound.
+    After,
+    /// Its state never changes along the ray.
+    Inert,
 }
 
 /// Packs an attempt's end into a [`Solution`]: `z_i = h_i (v_i − x_i)` (`= −(h_i x_i + c_i)`)
 /// at a held bound, zero for a free variable; the sides of the held bounds; rows `Fixed`.
 fn solution<T: Real, const N: usize, const M: usize>(
     p: &DiagonalProblem<T, N, M>,
-    outcome: &Outcome<T, N, M>,
+    outcome: &Outcome<T, M>,
+    point: &Point<T, N, M>,
     start: Start,
 ) -> Solution<T, N, M> {
-    let point = &outcome.point;
     let mut out = Solution::empty(outcome.status);
     out.x = point.x;
     out.y = outcome.y;
@@ -793,10 +976,6 @@ fn solution<T: Real, const N: usize, const M: usize>(
 
 fn max<T: Real>(a: T, b: T) -> T {
     if a > b { a } else { b }
-}
-
-fn min<T: Real>(a: T, b: T) -> T {
-    if a < b { a } else { b }
 }
 
 /// Bytes of the knee-sized f32 solver: its settings.

@@ -244,7 +244,7 @@ pub mod estimate_status {
     }
 }
 
-/// Bits of `Estimate.flags`. Bits 4–7 are reserved: sent as 0, ignored by readers.
+/// Bits of `Estimate.flags`. Bits 5–7 are reserved: sent as 0, ignored by readers.
 pub mod estimate_flags {
     /// The sample was older than the estimator's staleness limit, or repeated a `seq`.
     pub const STALE: u8 = 1 << 0;
@@ -254,4 +254,8 @@ pub mod estimate_flags {
     pub const DEADLINE_MISSED: u8 = 1 << 2;
     /// The solver started cold (no warm start, or the warm start failed).
     pub const COLD_START: u8 = 1 << 3;
+    /// The solve reached its per-sample iteration cap (status `MAX_ITERATIONS`): the forces are
+    /// the last good estimate's, and the next sample's solve resumes from where this one
+    /// stopped (`genu_core::estimator`).
+    pub const BUDGET_EXCEEDED: u8 = 1 << 4;
 }

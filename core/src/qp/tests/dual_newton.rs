@@ -525,3 +525,51 @@ proptest! {
         check_robust(&p, &warm)?;
     }
 }
+
+/// The agreement and resumption properties on 50 000 cases each (4 000 at N = 9), for a change
+/// of the solver: `cargo test --release -p genu-core --lib dual_newton_stress -- --ignored`.
+#[test]
+#[ignore = "a stress run, about a minute in release"]
+fn dual_newton_stress() {
+    use proptest::test_runner::{Config, TestRunner};
+    type Check<'a> = &'a dyn Fn(&mut TestRunner) -> Result<(), String>;
+    let run = |cases: u32, f: Check<'_>| {
+        let mut runner = TestRunner::new(Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        });
+        f(&mut runner)
+    };
+    let checks: [(&str, u32, Check<'_>); 6] = [
+        ("f64 N=5 M=3", 50_000, &|r| {
+            r.run(&spec(5, 3, None), |s| agree_f64::<5, 3>(&s))
+                .map_err(|e| e.to_string())
+        }),
+        ("f32 N=5 M=3", 50_000, &|r| {
+            r.run(&spec(5, 3, None), |s| agree_f32::<5, 3>(&s).map(|_| ()))
+                .map_err(|e| e.to_string())
+        }),
+        ("f32 N=4 M=2", 50_000, &|r| {
+            r.run(&spec(4, 2, None), |s| agree_f32::<4, 2>(&s).map(|_| ()))
+                .map_err(|e| e.to_string())
+        }),
+        ("resume N=6 M=3", 50_000, &|r| {
+            r.run(&spec(6, 3, None), |s| resumes_bit_for_bit::<6, 3>(&s))
+                .map_err(|e| e.to_string())
+        }),
+        ("f64 N=9 M=3", 4_000, &|r| {
+            r.run(&spec(9, 3, None), |s| agree_f64::<9, 3>(&s))
+                .map_err(|e| e.to_string())
+        }),
+        ("f32 N=9 M=3", 4_000, &|r| {
+            r.run(&spec(9, 3, None), |s| agree_f32::<9, 3>(&s).map(|_| ()))
+                .map_err(|e| e.to_string())
+        }),
+    ];
+    let failures: Vec<String> = checks
+        .iter()
+        .filter_map(|(name, cases, f)| run(*cases, f).err().map(|e| format!("{name}: {e}")))
+        .collect();
+    assert!(failures.is_empty(), "{failures:#?}");
+}
