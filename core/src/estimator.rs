@@ -43,7 +43,7 @@ use crate::config::{ConfigError, DeviceConfig, Limits};
 use crate::contact::{ContactError, Trajectory};
 use crate::qp::{DiagonalProblem, DualNewton, Problem, Start, Status};
 use crate::reduced::{ModelError, ROWS, ReducedModel};
-use crate::wire::{estimate_flags, estimate_status};
+use crate::wire::{EstimateReport, estimate_flags, estimate_status};
 
 pub use crate::reduced::Sample;
 
@@ -136,8 +136,24 @@ impl<const K: usize> Estimate<K> {
         }
     }
 
-    /// The wire flags the estimator knows about ([`estimate_flags`]): `FLEXION_CLAMPED` and
-    /// `COLD_START` (set when a solve ran and did not finish from the warm start). `STALE` and
+    /// This estimate as the device reports it: forces, status code, iterations and flags.
+    /// `seq` and `solve_cycles` are 0, for the firmware loop to fill in.
+    pub fn report(&self) -> EstimateReport {
+        EstimateReport {
+            seq: 0,
+            medial_n: self.medial_n,
+            lateral_n: self.lateral_n,
+            total_n: self.total_n,
+            status: self.status_code(),
+            iterations: self.iterations,
+            solve_cycles: 0,
+            flags: self.flags(),
+        }
+    }
+
+    /// The wire flags the estimator knows about ([`estimate_flags`]): `FLEXION_CLAMPED`,
+    /// `COLD_START` (set when a solve ran and did not finish from the warm start) and
+    /// `BUDGET_EXCEEDED` (the solve stopped at its iteration cap; it resumes next sample). `STALE` and
     /// `DEADLINE_MISSED` belong to the firmware loop, which ORs them in.
     pub fn flags(&self) -> u8 {
         let mut flags = 0;

@@ -1,10 +1,6 @@
 //! `genu demo`: the device in the loop on the fixtures, through the CLI.
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::float_cmp,
-    missing_docs
-)]
+#![cfg(test)]
+#![allow(clippy::float_cmp)]
 
 mod common;
 use common::genu;
@@ -127,7 +123,7 @@ fn demo_on_a_clean_link_answers_everything_and_refuses_a_bad_rate() {
 fn demo_names_a_broken_fixture() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
-        dir.path().join(genu_host::demo::STREAM_FIXTURE),
+        dir.path().join(genu_host::device::demo::STREAM_FIXTURE),
         "time_s,flexion_rad\n",
     )
     .unwrap();
@@ -141,7 +137,7 @@ fn demo_names_a_broken_fixture() {
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(
-        stderr.contains(genu_host::demo::STREAM_FIXTURE) && stderr.contains("line 1"),
+        stderr.contains(genu_host::device::demo::STREAM_FIXTURE) && stderr.contains("line 1"),
         "{stderr}"
     );
 }

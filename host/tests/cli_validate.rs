@@ -1,7 +1,7 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! `genu validate` on JW og3 against its implant (skipped without the data): the JSON object
 //! per knee model with the keys, the model differences, plots and tables; a given trial
 //! without `--implant-forces` is a clear error.
+#![cfg(test)]
 
 mod common;
 use common::{genu, json};
@@ -37,9 +37,10 @@ fn jw_og3_validate_json_plots_and_tables() {
                 plot.display()
             );
         }
-        let sto =
-            genu_host::sto::read_sto(dir.path().join(format!("jw_ngait_og3_{model}_stance.sto")))
-                .unwrap();
+        let sto = genu_host::io::sto::read_sto(
+            dir.path().join(format!("jw_ngait_og3_{model}_stance.sto")),
+        )
+        .unwrap();
         assert_eq!(sto.labels[0], "time");
     }
     let d = &json["model_differences"]["spp_minus_lcp"];

@@ -1,16 +1,16 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Path (a) end to end on JW's `jw_ngait_og3.c3d`, right leg, contact-point (LCP) knee: every
 //! frame solved with constraint residual ≤ 1e-9, marker RMS per segment reported (≤ 10 mm
 //! expected), knee flexion against the implant's goniometer (`GON`): r ≥ 0.95 and the peak swing
 //! flexion within ±8° (skipped without the data). Run in release: `cargo test --release`.
+#![cfg(test)]
 
 use genu_core::contact::LCP;
-use genu_host::c3d::read_c3d;
-use genu_host::implant::read_implant_csv;
+use genu_host::Side;
+use genu_host::io::c3d::read_c3d;
+use genu_host::io::implant::read_implant_csv;
 use genu_host::msk::angles::leg_angles;
 use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
 use genu_host::msk::interpolation::{natural_point, point_m};
-use genu_host::msk::joint_centre::Side;
 use genu_host::msk::mko::{FrameStatus, MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::segment::Q;

@@ -6,7 +6,7 @@
 //! wall time. Time is simulated: one 1 ms tick per sample, and the solve cost is the CPU time
 //! the solving thread spent (`CLOCK_THREAD_CPUTIME_ID`, in ns), which a shared machine's
 //! preemption does not inflate; a deadline miss is a solve that cost more than the 1 ms tick.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![cfg(test)]
 
 use std::time::Instant;
 
@@ -15,7 +15,7 @@ use genu_core::estimator::{DEFAULT_GROUPS, DefaultEstimator};
 use genu_core::reduced::stand_in;
 use genu_core::wire::{self, CONFIG_CHUNK_LEN, CRC, MAX_FRAME_LEN, Message, MessageAccumulator};
 use genu_firmware_sim::{Clock, Firmware, MemLink, gait};
-use genu_host::link::DeviceOptions;
+use genu_host::device::link::DeviceOptions;
 use nix::time::{ClockId, clock_gettime};
 
 const BODY_WEIGHT_N: f32 = 700.0;
@@ -134,9 +134,7 @@ fn soak() -> (u32, u32) {
             &Message::Sample {
                 seq,
                 time_us: u64::from(seq) * period_us,
-                flexion_rad: input.flexion_rad,
-                force_n: input.force_n,
-                moment_nm: input.moment_nm,
+                sample: input,
             },
         );
         fw.tick();
@@ -145,12 +143,12 @@ fn soak() -> (u32, u32) {
         for message in out.drain(..) {
             match message {
                 // Each sample is answered in the tick it arrived in.
-                Message::Estimate {
+                Message::Estimate(wire::EstimateReport {
                     seq: s,
                     status,
                     solve_cycles,
                     ..
-                } => {
+                }) => {
                     assert_eq!(s, seq);
                     estimates += 1;
                     solved_ok += u64::from(status == wire::estimate_status::SOLVED);

@@ -2,7 +2,7 @@
 //! marker set, in the model's default pose.
 //!
 //! The body frames are placed in the ground at the coordinates' default values
-//! ([`crate::osim::kinematics::default_pose`]); the model markers follow their bodies. In
+//! ([`crate::io::osim::kinematics::default_pose`]); the model markers follow their bodies. In
 //! OpenSim's frames (X anterior, Y up, Z to the right in the default pose of gait2392 and DM) the
 //! segments are ([`SegmentGeometry`], `v = r_P − r_D`):
 //!
@@ -38,15 +38,15 @@
 //!   rigid body. The patella, which moves on the femur with the knee (DM's `pf_r`), is left out,
 //!   as are the pelvis's other bodies and the markers on the ground, the trunk, the arms and
 //!   the other leg. Their labels are the marker
-//!   names: rename them to the trial's first ([`crate::osim::markers::MarkerSet::matched_to`]).
+//!   names: rename them to the trial's first ([`crate::io::osim::markers::MarkerSet::matched_to`]).
 
 use nalgebra::Vector3;
 
-use super::joint_centre::Side;
 use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
-use crate::osim::kinematics::{BodyPoses, KinematicsError, default_pose};
-use crate::osim::markers::MarkerSet;
-use crate::osim::{Function, Joint, Model};
+use crate::Side;
+use crate::io::osim::kinematics::{BodyPoses, KinematicsError, default_pose};
+use crate::io::osim::markers::MarkerSet;
+use crate::io::osim::{Function, Joint, Model};
 
 /// Why a model and marker set gave no reference pose.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -129,17 +129,14 @@ impl LegBodies {
     /// OpenSim's usual names (gait2392, DM, Rajagopal): `pelvis`, `femur_r`, `tibia_r`,
     /// `talus_r`, `toes_r` (`_l` on the left).
     pub fn opensim(side: Side) -> Self {
-        let s = match side {
-            Side::Right => "r",
-            Side::Left => "l",
-        };
+        let s = side.osim_suffix();
         Self {
             side,
             pelvis: "pelvis".into(),
-            femur: format!("femur_{s}"),
-            tibia: format!("tibia_{s}"),
-            talus: format!("talus_{s}"),
-            toes: format!("toes_{s}"),
+            femur: format!("femur{s}"),
+            tibia: format!("tibia{s}"),
+            talus: format!("talus{s}"),
+            toes: format!("toes{s}"),
         }
     }
 }
@@ -263,11 +260,7 @@ pub fn leg_landmarks(
     let knee = joint_to(model, &leg.tibia, "knee")?;
     let ankle = joint_to(model, &leg.talus, "ankle")?;
     let mtp = joint_to(model, &leg.toes, "toe joint")?;
-    let other_femur = LegBodies::opensim(match leg.side {
-        Side::Right => Side::Left,
-        Side::Left => Side::Right,
-    })
-    .femur;
+    let other_femur = LegBodies::opensim(leg.side.opposite()).femur;
     let other_hip = model
         .joints
         .iter()

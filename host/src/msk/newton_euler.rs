@@ -41,11 +41,12 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::MskError;
-use super::external::{Wrench, angular_velocity};
+use super::external::angular_velocity;
 use super::inertia::InertialParameters;
 use super::interpolation::point_matrix;
-use super::joint_centre::Side;
 use super::segment::{Q, SegmentParameters};
+use crate::Side;
+use crate::io::trial::Wrench;
 
 /// A segment's motion at one instant and its inertial parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -174,10 +175,7 @@ pub fn knee_loads(
     let rot: Matrix3<f64> = *shank.q.frame()?.rotation.to_rotation_matrix().matrix();
     let force_tibia_n = rot.transpose() * knee.force_n;
     let m = rot.transpose() * -knee.moment_nm;
-    let mirror = match side {
-        Side::Right => 1.0,
-        Side::Left => -1.0,
-    };
+    let mirror = side.lateral_z();
     Ok(KneeLoads {
         force_tibia_n,
         external_moment_tibia_nm: m,
@@ -189,11 +187,11 @@ pub fn knee_loads(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
     use super::*;
+    use crate::msk::external::generalised_force;
     use crate::msk::test_support::Rng;
 
     #[test]
@@ -491,8 +489,8 @@ mod tests {
             let prox = proximal_wrench(&motion, &[distal], &g).unwrap();
             let r = inertia.mass_matrix(&params) * q_ddot.0
                 - inertia.weight_vector(&params, &g)
-                - distal.generalised_force(&q).unwrap()
-                - prox.generalised_force(&q).unwrap();
+                - generalised_force(&distal, &q).unwrap()
+                - generalised_force(&prox, &q).unwrap();
             let k = q.k_r();
             let mu = (k * k.transpose()).try_inverse().unwrap() * (k * r);
             let off = r - k.transpose() * mu;

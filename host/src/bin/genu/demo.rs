@@ -4,7 +4,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use genu_host::demo::{self, DemoInputs, DemoOptions};
+use genu_host::device::demo::{self, DemoInputs, DemoOptions};
+use genu_host::plot::{self, LATERAL_COLOUR, MEDIAL_COLOUR, Peaks, Series, TOTAL_COLOUR};
+
+use crate::output;
 
 /// The arguments of `genu demo`.
 #[derive(Debug, clap::Args)]
@@ -32,7 +35,7 @@ pub struct DemoArgs {
 #[derive(serde::Serialize)]
 struct Json<'a> {
     #[serde(flatten)]
-    summary: genu_host::link::replay::ReplaySummary,
+    summary: genu_host::device::link::replay::ReplaySummary,
     #[serde(flatten)]
     peaks: demo::PeaksBw,
     body_weight_n: f32,
@@ -53,14 +56,23 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         corruption: args.corruption_percent / 100.0,
         seed: args.seed,
     };
-    let bar = indicatif::ProgressBar::new(inputs.samples.len() as u64).with_style(
-        indicatif::ProgressStyle::with_template("demo {bar:40} {pos}/{len} samples {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    let bar = output::progress_bar(
+        inputs.samples.len() as u64,
+        "demo {bar:40} {pos}/{len} samples {eta}",
     );
     let report = demo::run(&inputs, &options, &mut |n| bar.set_position(n))
         .with_context(|| format!("device in the loop on {}", inputs.stream_source))?;
     bar.finish_and_clear();
-    let (csv, png) = demo::write_outputs(&args.out, &inputs, &report)?;
+    let csv = demo::write_csv(&args.out, &inputs, &report)?;
+    let png = args.out.join(demo::PLOT_NAME);
+    let (time_s, [medial, lateral, total]) = demo::forces_bw(&inputs, &report);
+    let series = [
+        Series::new("medial", time_s.clone(), medial, MEDIAL_COLOUR).with_peaks(Peaks::Global),
+        Series::new("lateral", time_s.clone(), lateral, LATERAL_COLOUR).with_peaks(Peaks::Global),
+        Series::new("total", time_s, total, TOTAL_COLOUR).with_peaks(Peaks::Global),
+    ];
+    let title = demo::plot_title(&inputs);
+    plot::force_curves(&series, "time (s)", "contact force (BW)", &title, &png)?;
     let faults = &report.faults;
     if args.json {
         let json = Json {
@@ -76,8 +88,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             csv: &csv,
             plot: &png,
         };
-        println!("{}", serde_json::to_string_pretty(&json)?);
-        return Ok(());
+        return output::print_json(&json);
     }
     let p = &report.peaks;
     println!("stream: {}", inputs.stream_source);
