@@ -323,3 +323,66 @@ fn configure_in_builds_reconfigures_and_keeps_the_old_configuration_on_error() {
         assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{a} vs {b}");
     }
 }
+
+/// The per-tick budget: with an iteration cap of one step, a sample whose solve needs more is
+/// answered at once with the last good forces flagged `BUDGET_EXCEEDED` (status
+/// `MAX_ITERATIONS`), and the following ticks resume from where it stopped, so that after as
+/// many ticks as the uncapped solve takes steps the estimate is that solve's, bit for bit.
+#[test]
+fn a_capped_solve_holds_flags_and_resumes_next_tick() {
+    let mut config = stand_in::config(BODY_WEIGHT_N);
+    config.limits.max_iterations = 1;
+    config.limits.warm_max_iterations = 1;
+    let mut capped = DefaultEstimator::new(&config).unwrap();
+    let first = sample(20.0, -800.0, -20.0, 20.0);
+    // One tick with one step each: flexion 20°, then a load the first solution does not fit.
+    let mut good = None;
+    for _ in 0..20 {
+        let e = capped.step(&first);
+        if e.is_solved() {
+            good = Some(e);
+            break;
+        }
+    }
+    let good = good.expect("the first sample solves within 20 ticks");
+    // A sample whose uncapped solve (cold: it jumps from the first) takes several steps.
+    let (s, full) = [
+        sample(20.0, -1500.0, -45.0, 60.0),
+        sample(60.0, -2100.0, 5.0, 90.0),
+        sample(90.0, -2800.0, -60.0, -50.0),
+        sample(5.0, -350.0, 10.0, 100.0),
+        sample(45.0, -1400.0, -60.0, 100.0),
+        sample(110.0, -700.0, 0.0, 60.0),
+    ]
+    .into_iter()
+    .map(|s| {
+        let mut reference = estimator();
+        reference.step(&first);
+        (s, reference.step(&s))
+    })
+    .find(|(_, e)| e.is_solved() && e.iterations > 1)
+    .expect("a sample that takes more than one step");
+    let mut ticks = 0u16;
+    let last = loop {
+        let e = capped.step(&s);
+        ticks += 1;
+        if e.status != EstimateStatus::Qp(Status::MaxIterations) || ticks > 50 {
+            break e;
+        }
+        assert_eq!(e.status_code(), estimate_status::MAX_ITERATIONS);
+        assert_ne!(e.flags() & estimate_flags::BUDGET_EXCEEDED, 0);
+        assert!(e.held && e.iterations == 1);
+        assert_eq!(bits(&e), bits(&good), "held forces are the last good ones");
+    };
+    assert!(last.is_solved(), "{last:?}");
+    assert_eq!(last.flags() & estimate_flags::BUDGET_EXCEEDED, 0);
+    assert!(ticks > 1, "the cap bit");
+    // The same steps, one per tick (the last tick takes its step or only confirms it).
+    assert!(
+        u32::from(ticks - 1) + u32::from(last.iterations) == u32::from(full.iterations),
+        "{ticks} ticks, {} vs {} steps",
+        last.iterations,
+        full.iterations
+    );
+    assert_eq!(bits(&last), bits(&full));
+}

@@ -17,7 +17,8 @@
 //! constraints, so any `y` is a valid start.
 //!
 //! # Iteration
-//! From `y` (zero cold; the previous sample's `y` warm), until `r` is within the rounding of
+//! From `y` (warm: the previous sample's `y`; cold: the multipliers of the QP with its bounds
+//! dropped, when their 3×3 system is well conditioned, else zero), until `r` is within the rounding of
 //! computing it (8 ε of its terms; `Solved`):
 //! 1. **Direction.** `P G Pᵀ = L D Lᵀ` with diagonal pivoting. If every pivot is above the
 //!    rounding of G (64 ε of its largest diagonal entry), the Newton step `Δ = G⁻¹ r`. Otherwise
@@ -222,6 +223,8 @@ struct Outcome<T, const M: usize> {
     status: Status,
     iterations: u32,
     y: [T; M],
+    /// The final point is in the attempt's `there`, not its `here`.
+    in_there: bool,
 }
 
 impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
@@ -249,7 +252,7 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
     }
 
     /// Solves `problem` from the multipliers `warm` (the previous solve's `Solution::y`, also
-    /// when it stopped at its cap) or from zero, with a cold restart if a warm attempt hits
+    /// when it stopped at its cap) or from the cold start (module docs), with a cold restart if a warm attempt hits
     /// `warm_max_iterations` or a numerical error while budget is left.
     ///
     /// Never panics. Checks, in order: non-finite data (`NonFiniteInput`), a bound pair with
@@ -293,22 +296,24 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
                     // iterate is where the next call resumes).
                     _ if left == 0 => (warm, Start::Warm),
                     _ => {
-                        let mut cold = self.attempt(p, &hinv, [T::ZERO; M], left, &mut a, &mut b);
+                        let mut cold =
+                            self.attempt(p, &hinv, cold_start(p, &hinv), left, &mut a, &mut b);
                         cold.iterations = cold.iterations.saturating_add(warm.iterations);
                         (cold, Start::ColdAfterWarm)
                     }
                 }
             }
             None => {
-                let cold = self.attempt(p, &hinv, [T::ZERO; M], total, &mut a, &mut b);
+                let cold = self.attempt(p, &hinv, cold_start(p, &hinv), total, &mut a, &mut b);
                 (cold, Start::Cold)
             }
         };
-        solution(p, &outcome, &a, start)
+        let point = if outcome.in_there { &b } else { &a };
+        solution(p, &outcome, point, start)
     }
 
-    /// One attempt from `y` with at most `cap` steps; its final point is left in `here`
-    /// (`there` is scratch).
+    /// One attempt from `y` with at most `cap` steps; its final point is left in `here` or
+    /// `there` (`Outcome::in_there` says which; the two swap roles at each step).
     ///
     /// A step is taken only if the dual does not fall by more than rounding: one after which it
     /// does, which only rounding can cause (a problem this precision cannot resolve), ends the
@@ -384,13 +389,11 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
             core::mem::swap(&mut point, &mut candidate);
             in_here = !in_here;
         };
-        if !in_here {
-            *here = *there;
-        }
         Outcome {
             status,
             iterations,
             y,
+            in_there: !in_here,
         }
     }
 
@@ -458,6 +461,43 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
             return (r_null, Direction::Ascent);
         }
         (span.newton(p, hinv, point), Direction::Newton)
+    }
+}
+
+/// The cold start: the maximiser of the dual with every bound dropped, i.e. the multipliers of
+/// the QP without its bounds, `G_all y = −(b + A H⁻¹ f)` with `G_all = A H⁻¹ Aᵀ` over every
+/// column (there the dual is one quadratic, and this is its Newton step from any point). When
+/// that G is not well conditioned ([`newton_unpivoted`] refuses it) or `y` is not finite, zero.
+/// On the knee QP it is a far better start than zero: at `y = 0` the contact forces sit on their
+/// bound and are left out of G (JW's og3, og1 and squat streams: at most 3 steps cold from
+/// here, up to 6 from zero).
+fn cold_start<T: Real, const N: usize, const M: usize>(
+    p: &DiagonalProblem<T, N, M>,
+    hinv: &[T; N],
+) -> [T; M] {
+    let mut g = [[T::ZERO; M]; M];
+    let mut rhs = [T::ZERO; M];
+    for i in 0..N {
+        let fi = p.f[i] * hinv[i];
+        for j in 0..M {
+            rhs[j] -= p.A[j][i] * fi;
+            let aj = p.A[j][i] * hinv[i];
+            for k in j..M {
+                g[j][k] += aj * p.A[k][i];
+            }
+        }
+    }
+    for j in 0..M {
+        rhs[j] -= p.b[j];
+        for k in 0..j {
+            g[j][k] = g[k][j];
+        }
+    }
+    let far = T::ONE / T::EPSILON;
+    match newton_unpivoted(&g, &rhs) {
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is beyond too
+        Some(y) if !y.iter().any(|v| !(v.abs() < far)) => y,
+        _ => [T::ZERO; M],
     }
 }
 
@@ -723,6 +763,10 @@ fn dot_m<T: Real, const M: usize>(a: &[T; M], b: &[T; M]) -> T {
 impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
     /// This point set to `x(y)`, its free set and residual.
     fn evaluate(&mut self, p: &DiagonalProblem<T, N, M>, hinv: &[T; N], y: &[T; M]) {
+        // One pass over the variables, the row sums accumulated as each x_i is known (the same
+        // sums, in the same order, as a pass per row: `r_k = Σ_i a_ki x_i − b_k`).
+        let mut r = [T::ZERO; M];
+        let mut mag = p.b.map(|b| b.abs());
         for i in 0..N {
             let mut c = p.f[i];
             for k in 0..M {
@@ -740,17 +784,16 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
             self.v[i] = v;
             self.x[i] = x;
             self.free[i] = free;
+            for k in 0..M {
+                let ax = p.A[k][i] * x;
+                r[k] += ax;
+                mag[k] += ax.abs();
+            }
         }
         for k in 0..M {
-            let (mut s, mut m) = (T::ZERO, p.b[k].abs());
-            for i in 0..N {
-                let ax = p.A[k][i] * self.x[i];
-                s += ax;
-                m += ax.abs();
-            }
-            self.r[k] = s - p.b[k];
-            self.mag[k] = m;
+            self.r[k] = r[k] - p.b[k];
         }
+        self.mag = mag;
         self.dual = None;
     }
 }
@@ -784,18 +827,18 @@ fn line_search<T: Real, const N: usize, const M: usize>(
     // so it is enough that each is below, inside or above its bounds at t = 1 as at t = 0.
     // (The usual last step: decided without the breakpoints.)
     if kind == Direction::Newton {
-        let side = |v: T, lo: T, hi: T| {
-            if v <= lo {
-                0u8
-            } else if v >= hi {
-                2
-            } else {
-                1
-            }
-        };
+        // The state at t = 0 is `free`, else below or above (v is finite here: a NaN would
+        // have reached the residual); at t = 1 it is v_i − s_i / h_i's.
         let moved = (0..N).any(|i| {
             let (lo, hi, v) = (p.x_lower[i], p.x_upper[i], point.v[i]);
-            side(v, lo, hi) != side(v - s[i] * hinv[i], lo, hi)
+            let v1 = v - s[i] * hinv[i];
+            if point.free[i] {
+                !(lo < v1 && v1 < hi)
+            } else if v <= lo {
+                !(v1 <= lo)
+            } else {
+                v1 <= lo || !(v1 >= hi)
+            }
         });
         if !moved {
             return Step::Exact;
