@@ -828,7 +828,8 @@ fn line_search<T: Real, const N: usize, const M: usize>(
     // (The usual last step: decided without the breakpoints.)
     if kind == Direction::Newton {
         // The state at t = 0 is `free`, else below or above (v is finite here: a NaN would
-        // have reached the residual); at t = 1 it is v_i − s_i / h_i's.
+        // have reached the residual); at t = 1 it is v_i − s_i / h_i's (a NaN there moves).
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         let moved = (0..N).any(|i| {
             let (lo, hi, v) = (p.x_lower[i], p.x_upper[i], point.v[i]);
             let v1 = v - s[i] * hinv[i];

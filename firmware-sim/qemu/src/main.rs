@@ -49,7 +49,7 @@ use genu_firmware_sim::{Clock, Firmware, LoopConfig};
 /// The device's tick rate (its fastest); in simulated time any slower stream is served too.
 const RATE_HZ: u32 = 1000;
 /// The per-step instruction target of the issue; solves above it count as deadline misses.
-const STEP_TARGET_INSTRUCTIONS: u32 = 20_000;
+const STEP_TARGET_INSTRUCTIONS: u32 = 10_000;
 
 #[panic_handler]
 fn panic(_: &PanicInfo<'_>) -> ! {

@@ -2,16 +2,16 @@
 //! clarabel on one sample stream, so that anyone can size hardware.
 //!
 //! # What is timed
-//! The stream's samples go through [`Estimator::problem`](genu_core::estimator::Estimator::problem) (validation, clamping, the reduced
+//! The stream's samples go through [`Estimator::diagonal_problem`](genu_core::estimator::Estimator::diagonal_problem) (validation, clamping, the reduced
 //! QP); rejected samples are left out. Then, per QP, in one run:
 //! - **core f32**: [`Estimator::step`](genu_core::estimator::Estimator::step), the device's whole per-sample path (validation, contact
 //!   points, QP build, the warm-started solve with its cold fallbacks); its iterations give
 //!   `max_iterations_warm`;
-//! - **core f64**: `Solver<f64>` on the widened QP, warm-started from the previous sample's
-//!   active set when that sample solved;
+//! - **core f64**: the device's solver (`DualNewton<f64>`) on the widened QP, warm-started from
+//!   the previous sample's multipliers when that sample solved;
 //! - **clarabel**: [`ReferenceSolver`] on the widened QP, updated in place (its fastest use,
 //!   no rebuild), at the reference tolerances;
-//! - untimed, a cold `Solver<f32>` solve of each QP gives `max_iterations_cold`.
+//! - untimed, a cold `DualNewton<f32>` solve of each QP gives `max_iterations_cold`.
 //!
 //! Each solver runs `repetitions` passes over the sequence; the first pass is a warm-up and is
 //! not timed. Times are wall clock per call (`Instant`), so the core f32 time includes the QP
@@ -23,7 +23,7 @@ use std::time::Instant;
 
 use genu_core::config::DeviceConfig;
 use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES, DefaultEstimator};
-use genu_core::qp::{ActiveSet, Problem, Settings, Solver};
+use genu_core::qp::{DiagonalProblem, DualNewton, Problem, Settings};
 use genu_core::reduced::ROWS;
 use serde::Serialize;
 
@@ -73,7 +73,9 @@ pub enum BenchError {
 pub struct Sequence {
     /// The samples that gave a QP, in order.
     pub samples: Vec<StreamSample>,
-    /// Their QPs.
+    /// Their QPs, as the device solves them (diagonal `H`).
+    pub diagonal: Vec<DiagonalProblem<f32, DEFAULT_VARIABLES, ROWS>>,
+    /// The same QPs in the dense form (the general solver, clarabel).
     pub problems: Vec<DeviceProblem>,
     /// Samples the estimator rejected (left out).
     pub rejected: usize,
@@ -87,14 +89,16 @@ pub fn sequence(
     let estimator = DefaultEstimator::new(config).map_err(BenchError::Config)?;
     let mut seq = Sequence {
         samples: Vec::with_capacity(stream.len()),
+        diagonal: Vec::with_capacity(stream.len()),
         problems: Vec::with_capacity(stream.len()),
         rejected: 0,
     };
     for s in stream {
-        match estimator.problem(&s.sample) {
+        match estimator.diagonal_problem(&s.sample) {
             Ok((p, _)) => {
                 seq.samples.push(*s);
-                seq.problems.push(p);
+                seq.problems.push(p.to_dense());
+                seq.diagonal.push(p);
             }
             Err(_) => seq.rejected += 1,
         }
@@ -198,16 +202,18 @@ pub fn run(
     let mut f64_times = Vec::with_capacity(n * (repetitions - 1));
     let wide: Vec<Problem<f64, DEFAULT_VARIABLES, ROWS>> =
         seq.problems.iter().map(Problem::cast).collect();
+    let wide_diagonal: Vec<DiagonalProblem<f64, DEFAULT_VARIABLES, ROWS>> =
+        seq.diagonal.iter().map(DiagonalProblem::cast).collect();
     for pass in 0..repetitions {
         progress("core f64");
-        let mut solver = Solver::<f64, DEFAULT_VARIABLES, ROWS>::new(Settings::default())
+        let solver = DualNewton::<f64, DEFAULT_VARIABLES, ROWS>::new(Settings::default())
             .map_err(|_| BenchError::Repetitions(repetitions))?;
-        let mut warm: Option<ActiveSet<DEFAULT_VARIABLES, ROWS>> = None;
-        for p in &wide {
+        let mut warm: Option<[f64; ROWS]> = None;
+        for p in &wide_diagonal {
             let start = Instant::now();
             let s = std::hint::black_box(solver.solve(std::hint::black_box(p), warm.as_ref()));
             let t = micros(start);
-            warm = s.status.is_solved().then_some(s.active);
+            warm = s.status.is_solved().then_some(s.y);
             if pass == 0 {
                 notes.core_f64_unsolved += usize::from(!s.status.is_solved());
             } else {
@@ -245,10 +251,10 @@ pub fn run(
     }
 
     // Cold iterations (untimed).
-    let mut cold = Solver::<f32, DEFAULT_VARIABLES, ROWS>::new(config.limits.settings())
+    let cold = DualNewton::<f32, DEFAULT_VARIABLES, ROWS>::new(config.limits.settings())
         .map_err(|_| BenchError::Repetitions(repetitions))?;
     let max_iterations_cold = seq
-        .problems
+        .diagonal
         .iter()
         .map(|p| cold.solve(p, None).iterations)
         .max()
