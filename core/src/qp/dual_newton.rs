@@ -75,7 +75,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::real::all_finite;
-use super::{DiagonalProblem, Real, Settings, SettingsError, Side, Solution, Start, Status};
+use super::{
+    ActiveSet, DiagonalProblem, Real, Settings, SettingsError, Side, Solution, Start, Status,
+};
 
 /// Semi-smooth Newton solver for a [`DiagonalProblem`] (module docs): settings only, no
 /// workspace, so a solve reads nothing but its arguments.
@@ -779,7 +781,9 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
             } else if v >= hi {
                 (hi, false)
             } else {
-                (v, lo < v && v < hi)
+                // Strictly inside (a NaN lands here too, and reaches the residual: the solve
+                // ends on it before `free` is read).
+                (v, true)
             };
             self.v[i] = v;
             self.x[i] = x;
@@ -992,30 +996,35 @@ fn solution<T: Real, const N: usize, const M: usize>(
     point: &Point<T, N, M>,
     start: Start,
 ) -> Solution<T, N, M> {
-    let mut out = Solution::empty(outcome.status);
-    out.x = point.x;
-    out.y = outcome.y;
-    out.iterations = outcome.iterations;
-    out.start = start;
-    out.active.rows = [Side::Fixed; M];
+    let mut bounds = [Side::Inactive; N];
+    let mut z = [T::ZERO; N];
     for i in 0..N {
         let (lo, hi) = (p.x_lower[i], p.x_upper[i]);
         #[allow(clippy::float_cmp)] // equal sides: the definition of a fixed variable
         let side = if lo == hi {
             Side::Fixed
         } else if point.free[i] {
-            Side::Inactive
+            continue;
         } else if point.v[i] <= lo {
             Side::Lower
         } else {
             Side::Upper
         };
-        out.active.bounds[i] = side;
-        if side != Side::Inactive {
-            out.z[i] = p.h[i] * (point.v[i] - point.x[i]);
-        }
+        bounds[i] = side;
+        z[i] = p.h[i] * (point.v[i] - point.x[i]);
     }
-    out
+    Solution {
+        status: outcome.status,
+        x: point.x,
+        y: outcome.y,
+        z,
+        iterations: outcome.iterations,
+        start,
+        active: ActiveSet {
+            bounds,
+            rows: [Side::Fixed; M],
+        },
+    }
 }
 
 fn max<T: Real>(a: T, b: T) -> T {
