@@ -8,36 +8,43 @@
 //!    ([`EstimateStatus::Rejected`], wire status `SAMPLE_REJECTED`); nothing is solved.
 //! 2. **Contact points** at the flexion, clamped to the trajectory's fitted range (flag
 //!    `FLEXION_CLAMPED`); the muscle groups are evaluated at the same clamped angle.
-//! 3. **Build the reduced QP** ([`ReducedModel::problem`]).
-//! 4. **Solve**, warm-started from the previous sample's active set, unless there is none (first
-//!    sample, or the previous solve failed) or the input jumped since the last solved sample by
-//!    more than [`Limits::jump_flexion_rad`], [`Limits::jump_force_n`] or
-//!    [`Limits::jump_moment_nm`] on any component: then cold. The solver itself falls back to a
-//!    cold start when the warm start fails, and stops at [`Limits::max_iterations`] (flag
-//!    `COLD_START` whenever the result did not come from the warm start).
-//! 5. **On anything but `Solved`** the estimate carries the last good forces (zero before the
+//! 3. **Build the reduced QP** ([`ReducedModel::diagonal_problem`]), in place: the rows (lines
+//!    of action, contact points, row norms) only when the clamped flexion differs bit-wise from
+//!    the last sample's, the load terms (prior, right-hand sides) always, so the kept QP is bit
+//!    for bit the one [`Estimator::diagonal_problem`] builds afresh.
+//! 4. **Solve** with [`DualNewton`] (the QP's diagonal H, 3 equality rows and simple bounds),
+//!    warm-started from the previous sample's multipliers, unless there are none (first sample,
+//!    or the previous solve failed) or the input jumped since that sample by more than
+//!    [`Limits::jump_flexion_rad`], [`Limits::jump_force_n`] or [`Limits::jump_moment_nm`] on
+//!    any component: then cold. The solver falls back to a cold start when the warm start
+//!    fails (flag `COLD_START` whenever the result did not come from the warm start).
+//! 5. **The per-tick budget.** A solve stops at [`Limits::max_iterations`] steps
+//!    ([`Limits::warm_max_iterations`] for the warm attempt): then the estimate carries the last
+//!    good forces with status `MaxIterations` and flag `BUDGET_EXCEEDED`, and the next sample's
+//!    solve resumes from the multipliers where this one stopped (a dual iterate is a valid start
+//!    for any QP; on the same QP the resumed steps are the uncapped solve's, bit for bit).
+//! 6. **On any other failure** the estimate carries the last good forces (zero before the
 //!    first success), `held = true`, and the failing status; the next sample starts cold.
 //!
 //! # Determinism
-//! The state is the last solved input, its active set and the last good estimate, all plain
-//! data: two estimators built from the same configuration and fed the same samples give
-//! bit-identical estimates.
+//! The state is the kept QP, the last solved (or budget-stopped) input, its multipliers and the
+//! last good estimate, all plain data: two estimators built from the same configuration and fed
+//! the same samples give bit-identical estimates.
 //!
-//! # Worst case (stand-in model, measured)
-//! - Grid of flexion 0–120° × axial force 0.5–4 BW × adduction moment −60..+10 N·m × flexion
+//! # Worst case (measured)
+//! - Stand-in model, grid of flexion 0–120° × axial force 0.5–4 BW × adduction moment −60..+10 N·m × flexion
 //!   moment −60..+100 N·m (test `worst_case_iterations_over_a_grid`): 3750 of 3750 points solve;
-//!   at most **10 iterations cold** and **7 warm** (sweeping flexion in 1° steps), cap 100.
-//! - One stride of the synthetic gait at 1 kHz (`genu bench-qp`, `host/benches/estimator.rs`):
-//!   at most 3 iterations warm, 4 cold (x86-64 instructions per step under callgrind:
-//!   `host/examples/estimator_steps.rs`).
-//! - JW og3 on the emulated Cortex-M4F (`.ci/run`): 291 samples, at most 5 iterations, 9 836
-//!   instructions per step on average and 18 080 at worst (target 20 000; see [`crate::qp`]).
+//!   at most **5 steps cold** and **4 warm** (sweeping flexion in 1° steps), cap 100.
+//! - JW on the emulated Cortex-M4F (`.ci/run`, og3 configuration): og3 291 samples, og1 327 and
+//!   the two-leg squat 1637, at most 3 steps each; per step on average 4 547, 4 633 and 4 234
+//!   instructions and at worst 9 800, 9 520 and 9 560 (gate 10 000).
+//! - Time on the host against clarabel and the active-set solver: `host/benches/estimator.rs`.
 //!
 //! # Size
-//! `size_of::<DefaultEstimator>()` = **3392 bytes** on every target (checked at compile time
-//! by [`DEFAULT_ESTIMATOR_BYTES`]); 1760 of them are the solver's workspace
-//! ([`crate::qp::KNEE_SOLVER_F32_BYTES`]). A step also puts the QP (≈ 0.8 kB) and the solver's
-//! setup scratch (≈ N² floats) on the stack.
+//! `size_of::<DefaultEstimator>()` = **2016 bytes** on every target (checked at compile time
+//! by [`DEFAULT_ESTIMATOR_BYTES`]), the kept QP (≈ 0.3 kB) among them; the solver holds only
+//! its settings. A step puts the solver's two dual points and its line-search arrays (≈ 0.6
+//! kB) on the stack.
 
 use crate::config::{ConfigError, DeviceConfig, Limits};
 use crate::contact::{ContactError, Trajectory};

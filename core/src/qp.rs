@@ -51,14 +51,14 @@
 //!   multiply by stored reciprocals.
 //!
 //! # Cost on the device
-//! Profiled per instruction under QEMU (`-singlestep -d exec`, addresses mapped to source
-//! lines) on the og3 stream, then cut where the instructions went, with the same results bit
-//! for bit: bound Gram entries and bound rows of `u` are one product with a diagonal H (no span
-//! walked), whole rows are fixed-length loops, finiteness is one multiply-add per entry
-//! (`real::all_finite`), the most violated side is found by direct loops over the side
-//! arrays, and the factor skips its diagonal block. The estimator step went from 12 757 mean /
-//! 24 600 worst to **9 836 / 18 080** Cortex-M4 instructions (target 20 000): about 9 500 of
-//! fixed cost (the QP's construction ≈ 2 200 of it) plus 1 700–2 700 per working-set change.
+//! Profiled per instruction under QEMU (`firmware-sim/qemu/profile.sh`) on the og3 stream and
+//! cut with the same results bit for bit: bound Gram entries and bound rows of `u` are one
+//! product with a diagonal H (no span walked), whole rows are fixed-length loops, finiteness is
+//! one multiply-add per entry (`real::all_finite`), the most violated side is found by direct
+//! loops over the side arrays, and the factor skips its diagonal block. About 9 500 Cortex-M4
+//! instructions of fixed cost plus 1 700–2 700 per working-set change on the knee QP; the
+//! device solves that QP with [`DualNewton`] (about half the instructions, at most 3 steps on
+//! JW's streams).
 //!
 //! # Accuracy contract of `Solved`
 //! Inactive sides hold to `primal_tol` (absolute); held sides hold by construction up to
