@@ -6,7 +6,10 @@
 //! [`contact`] turns each posture into the medial and lateral contact points (weighted centre
 //! of proximity) and minimum distances; [`trajectory`] fits them as cubics of flexion and writes
 //! the versioned `trajectory.toml`; [`spp`] is the Feikes 2003 sphere-on-plane mechanism as a
-//! generic trajectory; [`compare`] sets two conditions of one knee side by side. Its outputs are
+//! generic trajectory; [`compare`] sets two conditions of one knee side by side; [`registration`]
+//! poses the bone models from biplane (EOS) or fluoroscopy views and onto 3D data, writes the
+//! posture sequences [`pose`] reads, and studies how registration error becomes contact-point
+//! error. Its outputs are
 //! `genu_core::contact::Trajectory` values and contact tables.
 
 pub mod anatomy;
@@ -14,5 +17,6 @@ pub mod compare;
 pub mod contact;
 pub mod distance;
 pub mod pose;
+pub mod registration;
 pub mod spp;
 pub mod trajectory;

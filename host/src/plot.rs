@@ -11,6 +11,7 @@
 //!   (X–Z) plane of the tibia frame: the convex hull of the proximally facing triangles.
 //! - [`force_curves`] with [`Series`]: curves over a common x axis (e.g. medial, lateral and
 //!   total contact force in body weights over % stance), measured curves dashed, peaks marked.
+//! - [`registration_study`]: the registration error study's contact-point RMSE against flexion.
 //!
 //! # Files
 //! The output format is chosen by the file extension, `.png` (bitmap, [`CONTACT_SIZE_PX`] or
@@ -23,6 +24,7 @@ mod colour;
 mod contact;
 mod force;
 mod outline;
+mod registration;
 #[cfg(test)]
 pub(crate) mod tests;
 
@@ -33,6 +35,7 @@ pub use force::{
     force_curves, peaks,
 };
 pub use outline::{PROXIMAL_FACING_MIN_COS, convex_hull, plateau_outline};
+pub use registration::registration_study;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
