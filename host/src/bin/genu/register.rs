@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use genu_host::contact_points::registration::squat;
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// The arguments of `genu register`.
 #[derive(Debug, clap::Args)]
@@ -26,6 +26,10 @@ pub struct RegisterArgs {
 /// Runs `genu register`.
 pub fn run(args: &RegisterArgs) -> Result<()> {
     let config = squat::RegisterConfig::read(&args.config)?;
+    let mut outputs = Outputs::new([&args.config]);
+    if let Some(path) = &config.output.report {
+        outputs.file(path)?;
+    }
     let progress = output::progress_bar(
         config.postures.len() as u64,
         "register {bar:40} {pos}/{len} postures {eta}",
@@ -34,13 +38,13 @@ pub fn run(args: &RegisterArgs) -> Result<()> {
         .with_context(|| format!("genu register --config {}", args.config.display()))?;
     progress.finish_and_clear();
     if let Some(path) = &config.output.report {
-        let mut w = output::create(path)?;
-        serde_json::to_writer_pretty(&mut w, &run)
-            .map_err(std::io::Error::from)
-            .and_then(|()| writeln!(w))
-            .and_then(|()| w.flush())
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        outputs.write(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &run)
+                .map_err(std::io::Error::from)
+                .and_then(|()| writeln!(w))
+        })?;
     }
+    outputs.commit()?;
     if args.json {
         output::print_json(&run)?;
     } else {

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use genu_host::contact_points::registration::{example, study, subjects};
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// The arguments of `genu register-study`.
 #[derive(Debug, clap::Args)]
@@ -75,7 +75,11 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             .retain(|c| args.conditions.contains(&c.name));
     }
     anyhow::ensure!(settings.trials > 0, "--trials must be at least 1");
-    let dir = output::out_dir(Some(&args.out))?;
+    let mut outputs = Outputs::new(Vec::<PathBuf>::new());
+    let dir = outputs.dir(Some(&args.out))?;
+    let table = outputs.file(dir.join("register-study.json"))?;
+    let trials = outputs.file(dir.join("register-study-trials.csv"))?;
+    let plot = outputs.file(dir.join("register-study.png"))?;
     let total = settings.subjects.len()
         * settings.flexion_deg.len()
         * settings.conditions.len()
@@ -88,22 +92,16 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         .with_context(|| format!("the registration study on {}", data.display()))?;
     progress.finish_and_clear();
 
-    let table = dir.join("register-study.json");
-    let mut w = output::create(&table)?;
-    serde_json::to_writer_pretty(&mut w, &result)
-        .map_err(std::io::Error::from)
-        .and_then(|()| writeln!(w))
-        .and_then(|()| w.flush())
-        .with_context(|| format!("cannot write {}", table.display()))?;
-    let trials = dir.join("register-study-trials.csv");
-    let mut w = output::create(&trials)?;
-    result
-        .write_trials_csv(&mut w)
-        .and_then(|()| w.flush())
-        .with_context(|| format!("cannot write {}", trials.display()))?;
-    let plot = dir.join("register-study.png");
-    genu_host::plot::registration_study(&result, &plot)
-        .with_context(|| format!("cannot draw {}", plot.display()))?;
+    outputs.write(&table, |w| {
+        serde_json::to_writer_pretty(&mut *w, &result)
+            .map_err(std::io::Error::from)
+            .and_then(|()| writeln!(w))
+    })?;
+    outputs.write(&trials, |w| result.write_trials_csv(w))?;
+    outputs.stage(&plot, |tmp| {
+        Ok(genu_host::plot::registration_study(&result, tmp)?)
+    })?;
+    outputs.commit()?;
     if args.json {
         output::print_json(&result)?;
     } else {
