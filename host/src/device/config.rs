@@ -393,7 +393,7 @@ pub fn read<const K: usize>(path: &Path) -> Result<DeviceConfig<K>, DeviceConfig
 fn crc_first(bytes: &[u8]) -> Result<(), ConfigError> {
     let (base, step) = (encoded_len(0), encoded_len(1) - encoded_len(0));
     let n = bytes.len();
-    if n < base + step || (n - base) % step != 0 {
+    if n < base + step || !(n - base).is_multiple_of(step) {
         return Ok(());
     }
     let (body, tail) = bytes.split_at(n - 4);
