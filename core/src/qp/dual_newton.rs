@@ -254,8 +254,8 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
     }
 
     /// Solves `problem` from the multipliers `warm` (the previous solve's `Solution::y`, also
-    /// when it stopped at its cap) or from the cold start (module docs), with a cold restart if a warm attempt hits
-    /// `warm_max_iterations` or a numerical error while budget is left.
+    /// when it stopped at its cap) or from the cold start (module docs), with a cold restart
+    /// if a warm attempt hits `warm_max_iterations` or a numerical error while budget is left.
     ///
     /// Never panics. Checks, in order: non-finite data (`NonFiniteInput`), a bound pair with
     /// lower > upper (`Infeasible`), a diagonal entry that is not positive
