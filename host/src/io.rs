@@ -5,7 +5,8 @@
 //! implant's load cells; [`stl`] reads surfaces into [`mesh::TriMesh`]; [`osim`] reads OpenSim
 //! models (bodies, joints and their CustomJoint kinematics, muscles, marker sets, external
 //! loads, scaling); [`inspect`] summarises any of these files; [`data`] finds the real data
-//! recorded by others (`GENU_DATA`). Every reader has its own error that names the file and,
+//! recorded by others (`GENU_DATA`); [`text`] turns any text file into lines (LF, CRLF or
+//! CR-only line ends, a UTF-8 byte-order mark) for every text reader. Every reader has its own error that names the file and,
 //! where there is one, the line. Nothing here knows about contact points, muscles or devices.
 
 pub mod c3d;
@@ -16,5 +17,6 @@ pub mod mesh;
 pub mod osim;
 pub mod stl;
 pub mod sto;
+pub mod text;
 pub mod trc;
 pub mod trial;

@@ -80,6 +80,7 @@ pub mod joint;
 pub mod joint_centre;
 pub mod leg;
 pub mod marker_placement;
+pub mod marker_set;
 pub mod mko;
 pub mod model;
 pub mod muscle;

@@ -79,3 +79,78 @@ fn not_a_c3d_is_a_clear_error() {
     let err = fails(genu().arg("forces").arg(&bad).arg("--out").arg(dir.path()));
     assert!(err.contains("bad.c3d"), "{err}");
 }
+
+/// Any trial but the default needs a body mass: from the file (PROCESSING:Bodymass) or
+/// `--mass-kg`; JW's 66.7 kg is never assumed for it.
+#[test]
+fn another_trial_without_a_mass_is_a_clear_error() {
+    let og1 = genu_host::data_or_skip!("gc4-jw/jw_ngait_og1.c3d");
+    let dir = tempfile::tempdir().unwrap();
+    let err = fails(genu().arg("forces").arg(&og1).arg("--out").arg(dir.path()));
+    assert!(
+        err.contains(&format!(
+            "{}: the file gives no body mass (no PROCESSING:Bodymass): pass --mass-kg KG",
+            og1.display()
+        )),
+        "{err}"
+    );
+    // Nothing was written.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    let err = fails(
+        genu()
+            .arg("validate")
+            .arg(&og1)
+            .arg("--implant-forces")
+            .arg(genu_host::data_or_skip!(
+                "gc4-jw/jw_ngait_og3_knee_forces.csv"
+            ))
+            .arg("--out")
+            .arg(dir.path()),
+    );
+    assert!(err.contains("the file gives no body mass"), "{err}");
+}
+
+/// A Plug-in Gait trial on path (a): each role it cannot fill is named once, with the labels
+/// it has, and the way out; the message does not repeat itself.
+#[test]
+fn missing_roles_are_named_once() {
+    let pig = genu_host::data_or_skip!("c3d-org/gait-pig.c3d");
+    let dir = tempfile::tempdir().unwrap();
+    let err = fails(
+        genu()
+            .arg("forces")
+            .arg(&pig)
+            .arg("--mass-kg")
+            .arg("70")
+            .arg("--out")
+            .arg(dir.path()),
+    );
+    assert!(
+        err.contains(
+            "the trial lacks 4 role(s) of the plug-in-gait marker set (labels prefixed `A22:`)"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("right thigh cluster: 2 of the 3 markers needed (`A22:RTHI`, `A22:RKNE`)"),
+        "{err}"
+    );
+    assert!(err.contains("right heel: no `A22:RHEE`"), "{err}");
+    assert!(err.contains("--marker-set FILE"), "{err}");
+    assert_eq!(err.matches("right thigh cluster").count(), 1, "{err}");
+    let err = fails(
+        genu()
+            .arg("forces")
+            .arg(&pig)
+            .arg("--mass-kg")
+            .arg("70")
+            .arg("--marker-set")
+            .arg("no-such-set")
+            .arg("--out")
+            .arg(dir.path()),
+    );
+    assert!(
+        err.contains("no built-in marker set `no-such-set`"),
+        "{err}"
+    );
+}

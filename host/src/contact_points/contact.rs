@@ -451,6 +451,48 @@ pub fn in_genu_frames(
     )
 }
 
+/// A left knee's meshes and poses (in genu's frames, Z to the subject's right, so medial is
+/// `z > 0`) mirrored through the sagittal plane (`z → −z`) into a right knee's frames, where
+/// the compartment split assumes medial at `z < 0`; trajectory files keep that right-knee
+/// frame and the musculoskeletal model mirrors them back for a left leg. Triangles keep
+/// their outward normals (the winding is reversed); a pose `T` becomes `M T M`,
+/// `M = diag(1, 1, −1)`, which keeps flexion and changes the sign of adduction and rotation.
+pub fn mirrored(
+    femur: &TriMesh,
+    tibia: &TriMesh,
+    poses: &PoseSequence,
+) -> (TriMesh, TriMesh, PoseSequence) {
+    let mesh = |m: &TriMesh| {
+        TriMesh::new(
+            m.vertices_m.iter().map(|&[x, y, z]| [x, y, -z]).collect(),
+            m.triangles.iter().map(|&[a, b, c]| [a, c, b]).collect(),
+        )
+    };
+    let flip = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, -1.0));
+    let pose = |t: &Isometry3<f64>| {
+        let r = flip * t.rotation.to_rotation_matrix().matrix() * flip;
+        Isometry3::from_parts(
+            nalgebra::Translation3::from(flip * t.translation.vector),
+            nalgebra::UnitQuaternion::from_rotation_matrix(
+                &nalgebra::Rotation3::from_matrix_unchecked(r),
+            ),
+        )
+    };
+    let poses = PoseSequence {
+        to_genu: pose(&poses.to_genu),
+        frames: poses
+            .frames
+            .iter()
+            .map(|f| PoseFrame {
+                femur_to_tibia: pose(&f.femur_to_tibia),
+                ..f.clone()
+            })
+            .collect(),
+        ..poses.clone()
+    };
+    (mesh(femur), mesh(tibia), poses)
+}
+
 /// The tibial articular vertices (normal within the tilt of +Y, within the depth of the highest
 /// such vertex, outside the eminence band), split into medial (`z < 0`) and lateral (`z > 0`).
 fn articular_vertices(tibia: &TriMesh, config: &ContactConfig) -> (Vec<Vertex>, Vec<Vertex>) {

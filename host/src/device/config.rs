@@ -369,7 +369,7 @@ pub fn read<const K: usize>(path: &Path) -> Result<DeviceConfig<K>, DeviceConfig
         source,
     };
     if is_toml(path) {
-        let text = std::fs::read_to_string(path).map_err(io)?;
+        let text = crate::io::text::read_text(path).map_err(io)?;
         let view: ConfigToml = toml::from_str(&text).map_err(|e| DeviceConfigError::Parse {
             path: path.to_path_buf(),
             message: e.to_string(),

@@ -109,8 +109,8 @@ pub fn parse(text: &str, path: &Path) -> Result<Vec<StreamSample>, StreamError> 
     let mut rows = Vec::new();
     let mut header_seen = false;
     let mut last_time = f64::NEG_INFINITY;
-    for (index, raw) in text.lines().enumerate() {
-        let line = index + 1;
+    for (line, raw) in crate::io::text::text_lines(text.as_bytes()) {
+        let raw = raw.unwrap_or_default();
         let trimmed = raw.trim();
         if trimmed.is_empty() || trimmed.starts_with('#') {
             continue;
@@ -173,7 +173,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Vec<StreamSample>, StreamError> 
 
 /// Reads a stream CSV file.
 pub fn read(path: &Path) -> Result<Vec<StreamSample>, StreamError> {
-    let text = std::fs::read_to_string(path).map_err(|source| StreamError::Io {
+    let text = crate::io::text::read_text(path).map_err(|source| StreamError::Io {
         path: path.to_path_buf(),
         source,
     })?;

@@ -33,7 +33,7 @@
 mod plates;
 mod raw;
 
-use crate::io::trial::{Analog, Event, ForcePlate, Markers, Trial};
+use crate::io::trial::{Analog, Event, ForcePlate, Markers, Subject, Trial};
 use raw::{Header, HeaderFault, Parameters};
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
@@ -174,7 +174,40 @@ pub fn parse_c3d(source: &Path, bytes: &[u8]) -> Result<Trial, C3dError> {
         events,
         first_frame: first_frame(&header, &params),
         warnings,
+        subject: subject(&params),
     })
+}
+
+/// The subject from the SUBJECTS and PROCESSING groups (Vicon Nexus): names, label prefixes,
+/// `PROCESSING:Bodymass` (kg) and `PROCESSING:Height` (mm). Parameter names are looked up
+/// in upper case, as the reader stores them.
+fn subject(params: &Parameters) -> Subject {
+    let positive = |name: &str| {
+        params
+            .floats("PROCESSING", name)
+            .and_then(|v| v.first().copied())
+            .filter(|v| v.is_finite() && *v > 0.0)
+    };
+    let uses_prefixes = params.int("SUBJECTS", "USES_PREFIXES").unwrap_or(0) != 0;
+    let label_prefixes = if uses_prefixes {
+        params
+            .string_list("SUBJECTS", "LABEL_PREFIXES")
+            .into_iter()
+            .filter(|p| !p.is_empty())
+            .collect()
+    } else {
+        Vec::new()
+    };
+    Subject {
+        names: params
+            .string_list("SUBJECTS", "NAMES")
+            .into_iter()
+            .filter(|n| !n.is_empty())
+            .collect(),
+        label_prefixes,
+        body_mass_kg: positive("BODYMASS"),
+        height_m: positive("HEIGHT").map(|mm| mm / 1000.0),
+    }
 }
 
 /// What the conversions read from: the file, its header and parameters, and c3dio's result.

@@ -8,7 +8,11 @@
 //! Every data row ends with a trailing comma (tolerated, not required). `PM`, `AM`, `AL`, `PL`
 //! are the posterior-medial, anterior-medial, anterior-lateral and posterior-lateral load cells
 //! of the eTibia tray in **lbf**; `GON` is the goniometer in degrees; `GRFz` is not meaningful and
-//! is dropped.
+//! is dropped. Other Grand Challenge trials name the last column `GRF`, and some files have no
+//! `GON` or no `GRFz`/`GRF` column: the header is `Time(sec),PM,AM,AL,PL`, then optionally `GON`,
+//! then optionally `GRFz` or `GRF` ([`HEADER_FORMS`]); without `GON` the goniometer is `NaN`.
+//! Line ends may be LF, CRLF or CR only, after an optional byte-order mark
+//! ([`crate::io::text`]).
 //!
 //! # Forces
 //! Compartment forces are the published tray coefficients applied to the four cells, in newtons
@@ -23,7 +27,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::io::sto::text_lines;
+use crate::io::text::text_lines;
 
 /// Newtons per pound-force, as given in the data README (the exact value is 4.4482216152605).
 pub const N_PER_LBF: f64 = 4.4482216;
@@ -41,8 +45,34 @@ pub const LATERAL_SHARE: [f64; 4] = [0.0317, 0.0129, 0.9613, 0.9789];
 /// Gravitational acceleration used to express forces in body weights, m/s².
 pub const GRAVITY_M_S2: f64 = 9.81;
 
-/// The header line, field by field.
+/// The header line, field by field (the JW og3 file's).
 pub const HEADER: [&str; 7] = ["Time(sec)", "PM", "AM", "AL", "PL", "GON", "GRFz"];
+
+/// The headers accepted, as written in messages.
+pub const HEADER_FORMS: &str = "Time(sec),PM,AM,AL,PL[,GON][,GRFz|GRF]";
+
+/// The columns every file has: time and the four cells.
+const REQUIRED: [&str; 5] = ["Time(sec)", "PM", "AM", "AL", "PL"];
+
+/// The column names of an accepted header (`None` for any other header).
+fn header_columns(row: &[&str]) -> Option<Vec<&'static str>> {
+    if row.len() < REQUIRED.len() || row[..REQUIRED.len()] != REQUIRED {
+        return None;
+    }
+    let mut columns = REQUIRED.to_vec();
+    let mut rest = &row[REQUIRED.len()..];
+    if rest.first() == Some(&"GON") {
+        columns.push("GON");
+        rest = &rest[1..];
+    }
+    match rest {
+        [] => {}
+        ["GRFz"] => columns.push("GRFz"),
+        ["GRF"] => columns.push("GRF"),
+        _ => return None,
+    }
+    Some(columns)
+}
 
 /// Errors reading the implant CSV. Each names the file and, when parsing, the line and column.
 #[derive(Debug, thiserror::Error)]
@@ -64,7 +94,7 @@ pub enum ImplantError {
         line: usize,
     },
     /// The first line is not the expected header.
-    #[error("{}: line 1: header is `{found}`, expected `{}`", path.display(), HEADER.join(","))]
+    #[error("{}: line 1: header is `{found}`, expected `{HEADER_FORMS}`", path.display())]
     WrongHeader {
         /// The file.
         path: PathBuf,
@@ -72,7 +102,7 @@ pub enum ImplantError {
         found: String,
     },
     /// A row has the wrong number of fields.
-    #[error("{}: line {line}: {found} fields, expected {} ({})", path.display(), HEADER.len(), HEADER.join(","))]
+    #[error("{}: line {line}: {found} fields, expected {expected} ({header})", path.display())]
     FieldCount {
         /// The file.
         path: PathBuf,
@@ -80,6 +110,10 @@ pub enum ImplantError {
         line: usize,
         /// Fields found (the trailing comma's empty field not counted).
         found: usize,
+        /// Fields of the file's header.
+        expected: usize,
+        /// The file's header.
+        header: String,
     },
     /// A field is not a finite number.
     #[error("{}: line {line}: column {column}: `{field}` is not a finite number", path.display())]
@@ -221,33 +255,39 @@ fn fields(line: &str) -> Vec<&str> {
 pub fn parse_implant_csv(bytes: &[u8], source: &Path) -> Result<ImplantForces, ImplantError> {
     let path = || source.to_path_buf();
     let mut forces = ImplantForces::default();
-    let mut header_seen = false;
+    let mut columns: Option<Vec<&'static str>> = None;
     for (line, text) in text_lines(bytes) {
         let text = text.ok_or_else(|| ImplantError::NotText { path: path(), line })?;
         if text.trim().is_empty() {
             continue;
         }
         let row = fields(text);
-        if !header_seen {
-            if row != HEADER {
-                return Err(ImplantError::WrongHeader {
+        let Some(names) = &columns else {
+            columns = Some(
+                header_columns(&row).ok_or_else(|| ImplantError::WrongHeader {
                     path: path(),
                     found: text.trim().to_owned(),
-                });
-            }
-            header_seen = true;
+                })?,
+            );
             continue;
-        }
-        if row.len() != HEADER.len() {
+        };
+        if row.len() != names.len() {
             return Err(ImplantError::FieldCount {
                 path: path(),
                 line,
                 found: row.len(),
+                expected: names.len(),
+                header: names.join(","),
             });
         }
-        let mut values = [0.0; 7];
-        for ((value, field), column) in values.iter_mut().zip(&row).zip(HEADER) {
-            *value = field
+        let mut values = [f64::NAN; 6];
+        for (field, &column) in row.iter().zip(names) {
+            let slot = match column {
+                "GON" => 5,
+                "GRFz" | "GRF" => continue,
+                _ => REQUIRED.iter().position(|c| *c == column).unwrap_or(0),
+            };
+            values[slot] = field
                 .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
@@ -258,7 +298,7 @@ pub fn parse_implant_csv(bytes: &[u8], source: &Path) -> Result<ImplantForces, I
                     field: (*field).to_owned(),
                 })?;
         }
-        let [time, pm, am, al, pl, gon, _grf_z] = values;
+        let [time, pm, am, al, pl, gon] = values;
         let cells = [pm, am, al, pl];
         let [medial, lateral, total] = compartment_forces_n(cells);
         forces.time_s.push(time);
@@ -268,7 +308,7 @@ pub fn parse_implant_csv(bytes: &[u8], source: &Path) -> Result<ImplantForces, I
         forces.total_n.push(total);
         forces.goniometer_deg.push(gon);
     }
-    if !header_seen {
+    if columns.is_none() {
         return Err(ImplantError::WrongHeader {
             path: path(),
             found: String::new(),
@@ -395,6 +435,56 @@ mod tests {
         // Without the trailing comma and with CRLF the row is still read.
         let f = parse("Time(sec),PM,AM,AL,PL,GON,GRFz\r\n0.5,1,1,1,1,30,0\r\n").unwrap();
         assert_eq!(f.total_n[0].to_bits(), (4.0 * N_PER_LBF).to_bits());
+    }
+
+    /// The forms other Grand Challenge trials take: CR-only line ends, a `GRF` last column, a
+    /// byte-order mark, no `GON` or no `GRF` column. The og3 file rewritten in each form reads
+    /// back to the same forces, bit for bit.
+    #[test]
+    fn other_trials_line_ends_bom_and_columns() {
+        let f =
+            parse("\u{feff}Time(sec),PM,AM,AL,PL,GON,GRF\r0.5,1,1,1,1,30,0,\r1.0,2,2,2,2,31,0,\r")
+                .unwrap();
+        assert_eq!(f.len(), 2);
+        assert_eq!(f.total_n[1].to_bits(), (8.0 * N_PER_LBF).to_bits());
+        assert_eq!(f.goniometer_deg, vec![30.0, 31.0]);
+        let f = parse("Time(sec),PM,AM,AL,PL\n0.5,1,1,1,1\n").unwrap();
+        assert!(f.goniometer_deg[0].is_nan());
+        let f = parse("Time(sec),PM,AM,AL,PL,GRFz\r\n0.5,1,1,1,1,0,\r\n").unwrap();
+        assert!(f.goniometer_deg[0].is_nan() && f.total_n[0] > 0.0);
+        let m = parse("Time(sec),PM,AM,AL,PL,GRF,GON\n0.5,1,1,1,1,0,3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("line 1: header is `Time(sec),PM,AM,AL,PL,GRF,GON`, expected `Time(sec),PM,AM,AL,PL[,GON][,GRFz|GRF]`"),
+            "{m}"
+        );
+        let m = parse("Time(sec),PM,AM,AL,PL,GON\r0.5,1,1,1,1\r")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("line 2: 5 fields, expected 6 (Time(sec),PM,AM,AL,PL,GON)"),
+            "{m}"
+        );
+
+        let Some(path) = crate::io::data::require(module_path!(), FILE) else {
+            return;
+        };
+        let bytes = std::fs::read(&path).unwrap();
+        let reference = parse_implant_csv(&bytes, &path).unwrap();
+        let text = String::from_utf8(bytes).unwrap();
+        let cr_only = text
+            .replace("\r\n", "\n")
+            .replace('\n', "\r")
+            .replace(",GRFz", ",GRF");
+        for variant in [
+            cr_only.clone(),
+            format!("\u{feff}{cr_only}"),
+            text.replace('\n', "\r\n"),
+        ] {
+            let f = parse(&variant).unwrap();
+            assert_eq!(f, reference);
+        }
     }
 
     #[test]

@@ -174,6 +174,29 @@ pub fn read_mesh(path: impl AsRef<Path>, unit: LengthUnit) -> Result<TriMesh, St
     read(path, unit).map(|f| f.mesh)
 }
 
+/// A mesh read as metres is taken as millimetres when it is wider than this (m): no knee
+/// bone or implant is a metre across, and a millimetre mesh read as metres is 1000 times too
+/// large.
+pub const AUTO_MM_WIDTH_M: f64 = 1.0;
+
+/// Reads an STL file whose unit is not known: metres, unless the mesh read as metres is wider
+/// than [`AUTO_MM_WIDTH_M`] along some axis, then millimetres, with a note saying so.
+pub fn read_mesh_auto(path: impl AsRef<Path>) -> Result<(TriMesh, Option<String>), StlError> {
+    let path = path.as_ref();
+    let mesh = read_mesh(path, LengthUnit::Metre)?;
+    let width = mesh
+        .bounding_box()
+        .map_or(0.0, |b| b.extent_m().into_iter().fold(0.0, f64::max));
+    if width <= AUTO_MM_WIDTH_M {
+        return Ok((mesh, None));
+    }
+    let note = format!(
+        "{}: {width:.0} units wide: taken as millimetres (a knee mesh is not {AUTO_MM_WIDTH_M} m          across; --length-unit m to keep metres)",
+        path.display()
+    );
+    Ok((read_mesh(path, LengthUnit::Millimetre)?, Some(note)))
+}
+
 /// Reads an STL file and checks the mesh with [`TriMesh::validate`]: an empty, degenerate or
 /// non-manifold mesh is an [`StlError::InvalidMesh`] naming the file.
 pub fn read_validated(

@@ -30,6 +30,7 @@
 //! Time is whatever the file holds (seconds in OpenSim files; 0–100 % of the cycle in
 //! `Fluoroscopic_Gait_Data.sto`); angles are as the file says (`inDegrees`).
 
+use crate::io::text::text_lines;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -511,21 +512,6 @@ pub(crate) fn split_fields(line: &str) -> Box<dyn Iterator<Item = &str> + '_> {
     } else {
         Box::new(line.split_whitespace())
     }
-}
-
-/// The lines of `bytes` with 1-based numbers, without `\n`/`\r\n`; `None` for a line that is not
-/// UTF-8. A final empty piece after the last `\n` is not a line. Shared with the TRC and implant
-/// readers.
-pub(crate) fn text_lines(bytes: &[u8]) -> impl Iterator<Item = (usize, Option<&str>)> {
-    let body = bytes.strip_suffix(b"\n").unwrap_or(bytes);
-    let empty = bytes.is_empty();
-    body.split(|&b| b == b'\n')
-        .filter(move |_| !empty)
-        .enumerate()
-        .map(|(i, line)| {
-            let line = line.strip_suffix(b"\r").unwrap_or(line);
-            (i + 1, std::str::from_utf8(line).ok())
-        })
 }
 
 #[cfg(test)]

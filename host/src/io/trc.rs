@@ -33,7 +33,8 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::io::sto::{text_lines, write_number};
+use crate::io::sto::write_number;
+use crate::io::text::text_lines;
 
 /// Errors reading or writing a TRC file. Each names the file and, when parsing, the line.
 #[derive(Debug, thiserror::Error)]

@@ -46,6 +46,24 @@ pub struct Trial {
     /// Things the reader noticed and worked around (e.g. an ORIGIN stored with the opposite sign),
     /// one sentence each.
     pub warnings: Vec<String>,
+    /// Who was recorded, as far as the file says.
+    pub subject: Subject,
+}
+
+/// The subject of a trial as the file describes it (C3D: the SUBJECTS and PROCESSING groups
+/// that Vicon Nexus writes); every field is empty or `None` when the file does not say.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Subject {
+    /// Subject names (C3D `SUBJECTS:NAMES`).
+    pub names: Vec<String>,
+    /// Marker-label prefixes of the subjects (`SUBJECTS:LABEL_PREFIXES`, e.g. `JW:`), used when
+    /// `SUBJECTS:USES_PREFIXES` is set.
+    pub label_prefixes: Vec<String>,
+    /// Body mass (kg): C3D `PROCESSING:Bodymass` (Vicon's subject parameter), when positive
+    /// and finite.
+    pub body_mass_kg: Option<f64>,
+    /// Height (m): C3D `PROCESSING:Height` (mm in the file), when positive and finite.
+    pub height_m: Option<f64>,
 }
 
 impl Trial {
@@ -215,6 +233,7 @@ mod tests {
             events: vec![],
             first_frame,
             warnings: vec![],
+            subject: Subject::default(),
         }
     }
 

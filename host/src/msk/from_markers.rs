@@ -41,53 +41,7 @@ use super::reference::{ReferencePose, SegmentGeometry, SegmentKind};
 use crate::Side;
 use crate::io::trial::Markers;
 
-/// The labels path (a) needs.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MarkerLabels {
-    /// Right ASIS, left ASIS, right PSIS, left PSIS.
-    pub pelvis_landmarks: [String; 4],
-    /// Further pelvis cluster markers (e.g. the sacrum).
-    pub pelvis_extra: Vec<String>,
-    /// Thigh cluster.
-    pub thigh: Vec<String>,
-    /// Shank cluster.
-    pub shank: Vec<String>,
-    /// Foot cluster.
-    pub foot: Vec<String>,
-    /// Heel marker (for the foot's anterior direction).
-    pub heel: String,
-    /// Medial and lateral toe markers (their mid-point is the foot's distal endpoint).
-    pub toes: [String; 2],
-}
-
-impl MarkerLabels {
-    /// The Grand Challenge (JW) marker set of one leg: `RAsis`, `LAsis`, `RPsis`, `LPsis`,
-    /// `Sacral`; `{S}ThighSuperior/Inferior/Lateral`; `{S}ShankSuperior/Inferior/Lateral`;
-    /// `{S}Heel`, `{S}Toe`, `{S}MidfootMedial/Lateral/Superior`, `{S}Hindfoot`,
-    /// `{S}ToeMedial/Lateral` with `S` = `R` or `L`.
-    pub fn grand_challenge(side: Side) -> Self {
-        let s = side.initial();
-        let names = |list: &[&str]| list.iter().map(|n| format!("{s}{n}")).collect::<Vec<_>>();
-        Self {
-            pelvis_landmarks: ["RAsis", "LAsis", "RPsis", "LPsis"].map(String::from),
-            pelvis_extra: vec!["Sacral".into()],
-            thigh: names(&["ThighSuperior", "ThighInferior", "ThighLateral"]),
-            shank: names(&["ShankSuperior", "ShankInferior", "ShankLateral"]),
-            foot: names(&[
-                "Heel",
-                "Toe",
-                "MidfootMedial",
-                "MidfootLateral",
-                "MidfootSuperior",
-                "Hindfoot",
-                "ToeMedial",
-                "ToeLateral",
-            ]),
-            heel: format!("{s}Heel"),
-            toes: [format!("{s}ToeMedial"), format!("{s}ToeLateral")],
-        }
-    }
-}
+pub use super::marker_set::MarkerLabels;
 
 /// Why path (a) failed.
 #[derive(Debug, thiserror::Error)]
@@ -95,6 +49,10 @@ pub enum FromMarkersError {
     /// Labels the trial does not have.
     #[error("path (a): the trial has no marker(s) {}", .0.join(", "))]
     MissingMarkers(Vec<String>),
+    /// The marker set's roles the trial cannot fill (the message is the whole story: not a
+    /// `source`, so that error chains do not print it twice).
+    #[error("path (a): {0}")]
+    MarkerSet(super::marker_set::MissingMarkers),
     /// No frame shows every marker used.
     #[error("path (a): no frame shows all of {}", .0.join(", "))]
     NoCompleteFrame(Vec<String>),
@@ -112,6 +70,12 @@ pub enum FromMarkersError {
     /// The geometry is degenerate (e.g. a hip centre on the knee axis).
     #[error("path (a): {0}")]
     Degenerate(&'static str),
+}
+
+impl From<super::marker_set::MissingMarkers> for FromMarkersError {
+    fn from(e: super::marker_set::MissingMarkers) -> Self {
+        Self::MarkerSet(e)
+    }
 }
 
 /// What path (a) found besides the pose, for reports.
@@ -155,21 +119,33 @@ pub fn reference_from_markers(
     labels: &MarkerLabels,
     side: Side,
 ) -> Result<(ReferencePose, FromMarkersReport), FromMarkersError> {
-    let pelvis_labels: Vec<String> = labels
-        .pelvis_landmarks
-        .iter()
-        .chain(&labels.pelvis_extra)
-        .cloned()
-        .collect();
-    let all: Vec<String> = pelvis_labels
-        .iter()
-        .chain(&labels.thigh)
-        .chain(&labels.shank)
-        .chain(&labels.foot)
-        .chain(std::iter::once(&labels.heel))
-        .chain(&labels.toes)
-        .cloned()
-        .collect();
+    // Each label once (a sacrum may stand for both PSIS, a toe marker for both toes).
+    let unique = |labels: Vec<&String>| {
+        let mut out: Vec<String> = Vec::with_capacity(labels.len());
+        for l in labels {
+            if !out.contains(l) {
+                out.push(l.clone());
+            }
+        }
+        out
+    };
+    let pelvis_labels = unique(
+        labels
+            .pelvis_landmarks
+            .iter()
+            .chain(&labels.pelvis_extra)
+            .collect(),
+    );
+    let all = unique(
+        pelvis_labels
+            .iter()
+            .chain(&labels.thigh)
+            .chain(&labels.shank)
+            .chain(&labels.foot)
+            .chain(std::iter::once(&labels.heel))
+            .chain(&labels.toes)
+            .collect(),
+    );
     let missing: Vec<String> = all
         .iter()
         .filter(|l| markers.index_of(l).is_none())
@@ -368,6 +344,7 @@ mod tests {
             ],
             heel: "RHeel".into(),
             toes: ["RToeMedial".into(), "RToeLateral".into()],
+            ..MarkerLabels::default()
         };
         let (pose, report) = reference_from_markers(&markers, &labels, Side::Right).unwrap();
         assert_eq!(report.reference_frame, 0);

@@ -115,16 +115,29 @@ impl Leg {
         })
     }
 
-    /// Path (a) on a trial's markers (the Grand Challenge marker set, as for JW): the reference
-    /// pose of `side` and, for the pelvis scale, the other hip centre by the same Harrington
-    /// et al. 2007 regression in the same frame.
+    /// Path (a) on a trial's markers with the first built-in marker set that fits
+    /// ([`crate::msk::marker_set::resolve`]; JW's is the Grand Challenge set): see
+    /// [`Leg::from_labels`].
     pub fn from_markers(
         model: &crate::io::osim::Model,
         markers: &Markers,
         side: Side,
     ) -> Result<Self, LegError> {
-        let labels = MarkerLabels::grand_challenge(side);
-        let (pose, report) = reference_from_markers(markers, &labels, side)?;
+        let labels = crate::msk::marker_set::resolve(markers, None, side)
+            .map_err(|e| LegError::FromMarkers(e.into()))?;
+        Self::from_labels(model, markers, &labels, side)
+    }
+
+    /// Path (a) on a trial's markers with these `labels`: the reference pose of `side` and,
+    /// for the pelvis scale, the other hip centre by the same Harrington et al. 2007
+    /// regression in the same frame.
+    pub fn from_labels(
+        model: &crate::io::osim::Model,
+        markers: &Markers,
+        labels: &MarkerLabels,
+        side: Side,
+    ) -> Result<Self, LegError> {
+        let (pose, report) = reference_from_markers(markers, labels, side)?;
         let frame = report.reference_frame;
         let at = |label: &String| {
             markers

@@ -50,6 +50,7 @@ use crate::Side;
 
 /// Which of the paper's two tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Sex {
     /// Table of adjusted male parameters (after McConville et al. 1980).

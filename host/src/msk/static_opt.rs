@@ -296,7 +296,7 @@ impl StaticOptConfig {
 
     /// Reads and parses a configuration file.
     pub fn read(path: &Path) -> Result<Self, StaticOptError> {
-        let text = std::fs::read_to_string(path).map_err(|e| StaticOptError::Config {
+        let text = crate::io::text::read_text(path).map_err(|e| StaticOptError::Config {
             path: path.display().to_string(),
             reason: e.to_string(),
         })?;

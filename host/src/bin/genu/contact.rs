@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use genu_host::Side;
 use genu_host::contact_points::contact::{self, ContactConfig, ContactModel, table};
 use genu_host::contact_points::pose;
 use genu_host::io::mesh::LengthUnit;
@@ -40,6 +41,25 @@ pub struct ContactArgs {
     /// Also draw the contact paths on the plateau outline (.png or .svg).
     #[arg(long, value_name = "PNG|SVG")]
     plot: Option<PathBuf>,
+    /// The knee. A left knee (genu's frames, Z to the subject's right) is mirrored (z → −z)
+    /// into a right knee's frames: the CSV and trajectory files keep medial at z < 0.
+    #[arg(long, value_enum, default_value = "right")]
+    side: Side,
+    /// The STLs' length unit; `auto`: metres, or millimetres for a mesh wider than 1 m (with
+    /// a note).
+    #[arg(long, value_enum, default_value = "auto")]
+    length_unit: UnitArg,
+}
+
+/// `--length-unit`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnitArg {
+    /// Metres.
+    M,
+    /// Millimetres.
+    Mm,
+    /// Metres unless the mesh is wider than 1 m.
+    Auto,
 }
 
 /// Runs `genu contact`: every pose, a progress bar while it runs; failed frames are reported
@@ -50,8 +70,17 @@ pub fn run(args: &ContactArgs) -> Result<()> {
         None => ContactConfig::default(),
     };
     let read_mesh = |path: &Path| {
-        stl::read_mesh(path, LengthUnit::Metre)
-            .with_context(|| format!("cannot read {}", path.display()))
+        let mesh = match args.length_unit {
+            UnitArg::M => stl::read_mesh(path, LengthUnit::Metre),
+            UnitArg::Mm => stl::read_mesh(path, LengthUnit::Millimetre),
+            UnitArg::Auto => stl::read_mesh_auto(path).map(|(mesh, note)| {
+                if let Some(note) = note {
+                    eprintln!("note: {note}");
+                }
+                mesh
+            }),
+        };
+        mesh.with_context(|| format!("cannot read {}", path.display()))
     };
     let femur = read_mesh(&args.femur)?;
     let tibia = read_mesh(&args.tibia)?;
@@ -59,6 +88,10 @@ pub fn run(args: &ContactArgs) -> Result<()> {
         .with_context(|| format!("cannot read poses from {}", args.poses.display()))?;
     // Everything in genu's frames (X anterior, Y proximal, Z lateral) from here on.
     let (femur, tibia, poses) = contact::in_genu_frames(&femur, &tibia, &poses);
+    let (femur, tibia, poses) = match args.side {
+        Side::Right => (femur, tibia, poses),
+        Side::Left => contact::mirrored(&femur, &tibia, &poses),
+    };
     let model = ContactModel::new(&femur, &tibia, &config).with_context(|| {
         format!(
             "femur {}, tibia {}",

@@ -10,10 +10,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use genu_host::Side;
 use genu_host::io::implant::body_weight_n;
+use genu_host::io::trial::Trial;
 use genu_host::msk::forces::contact::{self, ForcesRun};
 use genu_host::msk::forces::inverse_dynamics::{InverseDynamicsOptions, JW_BODY_MASS_KG};
 use genu_host::msk::gait::StanceCurve;
+use genu_host::msk::marker_set::MarkerSet;
 use genu_host::msk::newton_euler::KneeLoads;
+use genu_host::msk::segment_inertia::Sex;
 use genu_host::msk::static_opt::StaticOptConfig;
 use serde::Serialize;
 
@@ -45,9 +48,17 @@ pub const FORCES_COLUMNS: [&str; 12] = [
 /// The model and solver arguments shared by `genu forces` and `genu validate`.
 #[derive(Debug, clap::Args)]
 pub struct ModelArgs {
-    /// Body mass (kg). Default: JW's 66.7 kg (data README).
-    #[arg(long, value_name = "KG", default_value_t = JW_BODY_MASS_KG, allow_negative_numbers = true)]
-    pub mass_kg: f64,
+    /// Body mass (kg). Default: the file's (C3D PROCESSING:Bodymass); JW's 66.7 kg (data
+    /// README) for the default trial; required for any other file without one.
+    #[arg(long, value_name = "KG", allow_negative_numbers = true)]
+    pub mass_kg: Option<f64>,
+    /// Which table of segment inertial parameters (Dumas, Chèze & Verriest 2007).
+    #[arg(long, value_enum, default_value = "male")]
+    pub sex: Sex,
+    /// The marker set: a built-in name (grand-challenge, cgm2, plug-in-gait) or a
+    /// markers.toml. Default: the first built-in set the trial's labels fit.
+    #[arg(long, value_name = "NAME|TOML")]
+    pub marker_set: Option<PathBuf>,
     /// trajectory.toml for `--knee pcp`.
     #[arg(long, value_name = "FILE")]
     pub trajectory: Option<PathBuf>,
@@ -64,18 +75,25 @@ pub struct ModelArgs {
 }
 
 impl ModelArgs {
-    /// The inverse-dynamics options (JW's, with this mass and leg).
-    pub fn options(&self) -> Result<InverseDynamicsOptions> {
-        anyhow::ensure!(
-            self.mass_kg.is_finite() && self.mass_kg > 0.0,
-            "--mass-kg must be a positive number, got {}",
-            self.mass_kg
-        );
+    /// The inverse-dynamics options for `trial` (JW's processing, with the subject's mass, sex
+    /// and leg): the mass from `--mass-kg`, else the file's, else JW's for the default trial
+    /// (`default_trial`), else an error.
+    pub fn options(&self, trial: &Trial, default_trial: bool) -> Result<InverseDynamicsOptions> {
         Ok(InverseDynamicsOptions {
-            body_mass_kg: self.mass_kg,
+            body_mass_kg: body_mass_kg(self.mass_kg, trial, default_trial)?,
             side: self.side,
+            sex: self.sex,
             ..InverseDynamicsOptions::jw()
         })
+    }
+
+    /// The marker set given, if any.
+    pub fn marker_set(&self) -> Result<Option<MarkerSet>> {
+        self.marker_set
+            .as_deref()
+            .map(MarkerSet::named_or_read)
+            .transpose()
+            .context("--marker-set")
     }
 
     /// The static-optimisation settings.
@@ -97,38 +115,103 @@ impl ModelArgs {
     }
 }
 
-/// Runs the whole pipeline for one knee with a progress bar (hidden off a terminal); the
-/// muscles left out and the failed frames are reported on stderr.
+/// The body mass (kg): `--mass-kg` if given (a note when the file says otherwise), else the
+/// file's (C3D PROCESSING:Bodymass, with a note), else JW's for the default trial, else an error.
+pub fn body_mass_kg(given: Option<f64>, trial: &Trial, default_trial: bool) -> Result<f64> {
+    let file = trial.subject.body_mass_kg;
+    Ok(match (given, file) {
+        (Some(m), _) => {
+            anyhow::ensure!(
+                m.is_finite() && m > 0.0,
+                "--mass-kg must be a positive number, got {m}"
+            );
+            if let Some(f) = file.filter(|f| (f - m).abs() > 1e-9) {
+                eprintln!(
+                    "note: {}: --mass-kg {m} kg instead of the file's {f} kg",
+                    trial.source.display()
+                );
+            }
+            m
+        }
+        (None, Some(f)) => {
+            eprintln!(
+                "note: {}: body mass {f} kg from the file (PROCESSING:Bodymass)",
+                trial.source.display()
+            );
+            f
+        }
+        (None, None) if default_trial => JW_BODY_MASS_KG,
+        (None, None) => anyhow::bail!(
+            "{}: the file gives no body mass (no PROCESSING:Bodymass): pass --mass-kg KG \
+                 (66.7 kg is JW's, the default only for the default trial)",
+            trial.source.display()
+        ),
+    })
+}
+
+/// Whether `given` is the default trial (none given, or JW og3 of the data directory by any
+/// path): the one trial whose subject's mass genu may assume.
+pub fn is_default_trial(given: Option<&Path>) -> bool {
+    given.is_none_or(|p| {
+        let default = genu_host::io::data::data_dir().join(DEFAULT_TRIAL);
+        match (p.canonicalize(), default.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        }
+    })
+}
+
+/// Reads a C3D trial, with the file named in the error.
+pub fn read_trial(path: &Path) -> Result<Trial> {
+    genu_host::io::c3d::read_c3d(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// Runs the whole pipeline for one knee with a progress bar (hidden off a terminal); what the
+/// marker set's resolution did, the muscles left out and the failed frames are reported on
+/// stderr.
 pub fn run_pipeline(
-    trial: &Path,
+    trial: &Trial,
     knee: KneeChoice,
     model: &ModelArgs,
     osim: &genu_host::io::osim::Model,
+    options: &InverseDynamicsOptions,
 ) -> Result<ForcesRun> {
     let knee_model = knee_model(knee, model.trajectory.as_deref())?;
-    let options = model.options()?;
+    let set = model.marker_set()?;
     let config = model.static_opt()?;
     let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
     let name = knee.name();
     bar.set_message(format!("{name} kinematics"));
     let mut stage = 0;
-    let run = contact::run(trial, knee_model, osim, &options, config, |s, done| {
-        if s != stage {
-            stage = s;
-            bar.set_message(format!("{name} static optimisation"));
-            bar.set_length(0);
-        }
-        bar.set_length(bar.length().unwrap_or(0).max(done as u64));
-        bar.set_position(done as u64);
-    })
+    let path = trial.source.clone();
+    let run = contact::run_with(
+        trial.clone(),
+        set.as_ref(),
+        knee_model,
+        osim,
+        options,
+        config,
+        |s, done| {
+            if s != stage {
+                stage = s;
+                bar.set_message(format!("{name} static optimisation"));
+                bar.set_length(0);
+            }
+            bar.set_length(bar.length().unwrap_or(0).max(done as u64));
+            bar.set_position(done as u64);
+        },
+    )
     .with_context(|| format!("{name} knee"))?;
     bar.finish_and_clear();
+    for note in &run.trial.labels.notes {
+        eprintln!("note: {}: {note}", path.display());
+    }
     for m in &run.leg.skipped {
         eprintln!("warning: {name}: left out of the model: {m}");
     }
     for f in &run.contact.frames {
         if let Err(e) = &f.outcome {
-            eprintln!("warning: {name}: {}: {e}", trial.display());
+            eprintln!("warning: {name}: {}: {e}", path.display());
         }
     }
     Ok(run)
@@ -370,10 +453,14 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         .trial
         .clone()
         .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_TRIAL));
+    let trial = read_trial(&trial_path)?;
+    let options = args
+        .model
+        .options(&trial, is_default_trial(args.trial.as_deref()))?;
     let osim = args.model.osim()?;
-    let forces = run_pipeline(&trial_path, args.knee, &args.model, &osim)?;
+    let forces = run_pipeline(&trial, args.knee, &args.model, &osim, &options)?;
     let d = &forces.trial.dynamics;
-    let mass_kg = args.model.mass_kg;
+    let mass_kg = options.body_mass_kg;
 
     let dir = output::out_dir(args.out.as_deref())?;
     let stem = output::stem(&trial_path);

@@ -11,7 +11,8 @@ use genu_host::io::c3d::read_c3d;
 use genu_host::io::implant::read_implant_csv;
 use genu_host::io::trial::DEFAULT_COP_THRESHOLD_N;
 use genu_host::msk::angles::leg_angles;
-use genu_host::msk::from_markers::{MarkerLabels, reference_from_markers};
+use genu_host::msk::from_markers::{FromMarkersError, reference_from_markers};
+use genu_host::msk::marker_set::MarkerSet;
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::stance::detect_stance;
@@ -85,6 +86,10 @@ pub struct KinematicsArgs {
     /// The leg.
     #[arg(long, value_enum, default_value = "right")]
     side: Side,
+    /// The marker set: a built-in name (grand-challenge, cgm2, plug-in-gait) or a
+    /// markers.toml. Default: the first built-in set the trial's labels fit.
+    #[arg(long, value_name = "NAME|TOML")]
+    marker_set: Option<PathBuf>,
 }
 
 fn pearson(a: &[f64], b: &[f64]) -> f64 {
@@ -126,7 +131,18 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     let knee = knee_model(args.knee, args.trajectory.as_deref())?;
     let trial =
         read_c3d(&args.trial).with_context(|| format!("cannot read {}", args.trial.display()))?;
-    let labels = MarkerLabels::grand_challenge(side);
+    let set = args
+        .marker_set
+        .as_deref()
+        .map(MarkerSet::named_or_read)
+        .transpose()
+        .context("--marker-set")?;
+    let labels = genu_host::msk::marker_set::resolve(&trial.markers, set.as_ref(), side)
+        .map_err(FromMarkersError::from)
+        .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
+    for note in &labels.notes {
+        eprintln!("note: {}: {note}", args.trial.display());
+    }
     let (pose, _) = reference_from_markers(&trial.markers, &labels, side)
         .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
     let model = Model::from_reference(&pose, knee).context("cannot build the model")?;

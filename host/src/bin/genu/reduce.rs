@@ -29,8 +29,6 @@ use serde::Serialize;
 
 use crate::output;
 
-/// JW's body mass (kg, data README), the default of `--mass-kg` with the default trial.
-const JW_MASS_KG: f64 = 66.7;
 /// Standard gravity (m/s²).
 const G_M_PER_S2: f64 = 9.81;
 
@@ -83,9 +81,17 @@ pub struct ReduceArgs {
     /// Contact-point trajectory (`genu fit` output). Default: the generic LCP trajectory.
     #[arg(long, value_name = "TOML")]
     trajectory: Option<PathBuf>,
-    /// Body mass (kg): the configuration's body weight. Default: JW's 66.7 kg.
-    #[arg(long, value_name = "KG", default_value_t = JW_MASS_KG)]
-    mass_kg: f64,
+    /// Body mass (kg): the configuration's body weight. Default: the file's (C3D
+    /// PROCESSING:Bodymass); JW's 66.7 kg for the default trial; required for any other file
+    /// without one.
+    #[arg(long, value_name = "KG", allow_negative_numbers = true)]
+    mass_kg: Option<f64>,
+    /// The leg (and knee) of the device.
+    #[arg(long, value_enum, default_value = "right")]
+    side: Side,
+    /// Which table of segment inertial parameters (Dumas, Chèze & Verriest 2007).
+    #[arg(long, value_enum, default_value = "male")]
+    sex: genu_host::msk::segment_inertia::Sex,
     /// The device configuration to write: the binary record, or its TOML view for `.toml`.
     #[arg(long, value_name = "CONFIG")]
     out: PathBuf,
@@ -149,23 +155,27 @@ fn trajectory(path: Option<&Path>) -> Result<Trajectory> {
 
 /// Runs `genu reduce`.
 pub fn run(args: &ReduceArgs) -> Result<()> {
-    anyhow::ensure!(
-        args.mass_kg.is_finite() && args.mass_kg > 0.0,
-        "--mass-kg must be a positive number, got {}",
-        args.mass_kg
-    );
     let model_path = or_data(
         args.model.as_ref(),
         "gait2392/gait2392_thelen2003muscle.osim",
     );
     let trial_path = or_data(args.trial.as_ref(), "gc4-jw/jw_ngait_og3.c3d");
+    let trial = crate::forces::read_trial(&trial_path)?;
+    let mass_kg = crate::forces::body_mass_kg(
+        args.mass_kg,
+        &trial,
+        crate::forces::is_default_trial(args.trial.as_deref()),
+    )?;
+    let side = args.side;
     let model = genu_host::io::osim::read(&model_path)?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
-    let body_weight_n = (args.mass_kg * G_M_PER_S2) as f32;
+    let body_weight_n = (mass_kg * G_M_PER_S2) as f32;
     let needs_full = args.weighting == Pooling::Force || args.prior != Prior::None;
     let (leg, weighting, full) = if needs_full {
         let options = InverseDynamicsOptions {
-            body_mass_kg: args.mass_kg,
+            body_mass_kg: mass_kg,
+            side,
+            sex: args.sex,
             ..InverseDynamicsOptions::jw()
         };
         let knee = KneeModel::ContactPoints(trajectory);
@@ -173,8 +183,9 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
             trial: run,
             leg,
             contact: full,
-        } = contact::run(
-            &trial_path,
+        } = contact::run_with(
+            trial,
+            None,
             knee,
             &model,
             &options,
@@ -183,20 +194,17 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
         )?;
         let weighting = match args.weighting {
             Pooling::MaxIsometricForce => Weighting::MaxIsometricForce,
-            Pooling::Force => {
-                Weighting::mean_stance_forces(&full, Side::Right).with_context(|| {
-                    format!(
-                        "{}: no stance frame of the static optimisation solved",
-                        trial_path.display()
-                    )
-                })?
-            }
+            Pooling::Force => Weighting::mean_stance_forces(&full, side).with_context(|| {
+                format!(
+                    "{}: no stance frame of the static optimisation solved",
+                    trial_path.display()
+                )
+            })?,
         };
         let stream = genu_host::device::stream::from_inverse_dynamics(&run.dynamics, true);
         (leg, weighting, Some((full, stream)))
     } else {
-        let trial = genu_host::io::c3d::read_c3d(&trial_path)?;
-        let leg = Leg::from_markers(&model, &trial.markers, Side::Right)
+        let leg = Leg::from_markers(&model, &trial.markers, side)
             .with_context(|| format!("{}: subject's segments", trial_path.display()))?;
         (leg, Weighting::MaxIsometricForce, None)
     };

@@ -191,7 +191,12 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
             knees.push(KneeChoice::Pcp);
         }
     }
-    let mass_kg = args.model.mass_kg;
+    let trial_data = crate::forces::read_trial(&trial)?;
+    let options = args.model.options(
+        &trial_data,
+        crate::forces::is_default_trial(args.trial.as_deref()),
+    )?;
+    let mass_kg = options.body_mass_kg;
     let osim = args.model.osim()?;
     let dir = output::out_dir(args.out.as_deref())?;
     let stem = output::stem(&trial);
@@ -203,7 +208,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     let mut written = Vec::new();
     for knee in knees {
         let name = knee.name();
-        let forces = run_pipeline(&trial, knee, &args.model, &osim)?;
+        let forces = run_pipeline(&trial_data, knee, &args.model, &osim, &options)?;
         let stance = &forces.trial.dynamics.stance;
         let measured = implant_curves(
             &implant,

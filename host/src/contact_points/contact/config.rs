@@ -126,7 +126,7 @@ impl ContactConfig {
 
     /// Reads and validates a `contact.toml` file.
     pub fn read(path: &Path) -> Result<Self, ContactError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ContactError::ConfigRead {
+        let text = crate::io::text::read_text(path).map_err(|source| ContactError::ConfigRead {
             path: path.to_path_buf(),
             source,
         })?;

@@ -144,7 +144,7 @@ pub fn write_csv_file(path: &Path, frames: &[FrameContact]) -> Result<(), TableE
 
 /// Reads a contact CSV written by [`write_csv`].
 pub fn read_csv(path: &Path) -> Result<Vec<FrameContact>, TableError> {
-    let text = std::fs::read_to_string(path).map_err(|source| TableError::Io {
+    let text = crate::io::text::read_text(path).map_err(|source| TableError::Io {
         path: path.to_path_buf(),
         source,
     })?;
@@ -178,10 +178,11 @@ fn split_line(line: &str) -> Option<Vec<String>> {
 
 /// Parses contact CSV text; `path` only names the source in errors. Blank lines are skipped.
 pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<FrameContact>, TableError> {
+    let text = crate::io::text::normalise(text);
     let mut lines = text.lines().enumerate();
     let header = lines.next().map_or("", |(_, l)| l).trim_end();
     let expected = CSV_HEADER.join(",");
-    if header.trim_start_matches('\u{feff}') != expected {
+    if header != expected {
         return Err(TableError::Header {
             path: path.to_path_buf(),
             expected,

@@ -626,3 +626,57 @@ fn lenhart2015_walking_keeps_a_cartilage_gap_in_both_compartments() {
         assert!(f.medial.tibia_m[2] < 0.0 && f.lateral.tibia_m[2] > 0.0);
     }
 }
+
+/// A left knee is the right knee's mirror image (genu's frames keep Z to the right): its
+/// medial condyle is at z > 0. [`mirrored`] turns it into a right knee's frame, where the
+/// contact points come out with the compartments named as the right knee's (to rounding of
+/// the pose's rotation), and mirroring twice gives the meshes back.
+#[test]
+fn a_left_knee_mirrored_names_its_compartments_like_the_right() {
+    // Right knee: medial condyle 2 mm above its plateau at z = −20 mm, lateral 3 mm at +20 mm.
+    let (femur, tibia) = two_condyles([0.0, 0.002, -0.020], [0.0, 0.004, 0.020]);
+    let poses = PoseSequence {
+        source: "synthetic".into(),
+        format: crate::contact_points::pose::PoseFormat::Csv,
+        to_genu: Isometry3::identity(),
+        frames: vec![pose(
+            "0",
+            Isometry3::from_parts(
+                Translation3::new(0.001, 0.0, 0.0005),
+                UnitQuaternion::from_euler_angles(0.01, 0.02, 0.0),
+            ),
+        )],
+    };
+    let config = ContactConfig::default();
+    let right = ContactModel::new(&femur, &tibia, &config)
+        .unwrap()
+        .frame(&poses.frames[0])
+        .unwrap();
+    // The left knee, in genu's frames: everything mirrored through z = 0.
+    let (lf, lt, lp) = mirrored(&femur, &tibia, &poses);
+    assert!(
+        lt.vertices_m
+            .iter()
+            .zip(&tibia.vertices_m)
+            .all(|(a, b)| a[2].to_bits() == (-b[2]).to_bits())
+    );
+    let (rf, rt, rp) = mirrored(&lf, &lt, &lp);
+    assert_eq!((&rf, &rt), (&femur, &tibia));
+    let left = ContactModel::new(&rf, &rt, &config)
+        .unwrap()
+        .frame(&rp.frames[0])
+        .unwrap();
+    for (l, r) in [
+        (&left.medial, &right.medial),
+        (&left.lateral, &right.lateral),
+    ] {
+        for k in 0..3 {
+            assert!((l.tibia_m[k] - r.tibia_m[k]).abs() < 1e-9, "{l:?} vs {r:?}");
+        }
+        assert!((l.min_distance_m - r.min_distance_m).abs() < 1e-12);
+        assert_eq!(l.vertices, r.vertices);
+    }
+    assert!(right.medial.tibia_m[2] < 0.0 && right.lateral.tibia_m[2] > 0.0);
+    // Flexion is kept.
+    assert!((lp.frames[0].flexion_deg - poses.frames[0].flexion_deg).abs() < 1e-15);
+}

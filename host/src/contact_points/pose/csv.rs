@@ -27,6 +27,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::io::text::text_lines;
 use nalgebra::{Isometry3, Matrix3, Matrix4, Vector3};
 
 use super::{ORTHONORMAL_TOLERANCE, PoseError, PoseFormat, PoseFrame, PoseSequence};
@@ -43,18 +44,10 @@ pub const BOTTOM_ROW_TOLERANCE: f64 = 1e-9;
 /// The comment directive that carries [`PoseSequence::to_genu`].
 const TO_GENU: &str = "to_genu:";
 
-/// Lines of a text with 1-based numbers, `\r` stripped.
-fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
-    text.split('\n')
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
-}
-
 /// Whether the first line that is not blank nor a `#` comment starts with `label,`.
 pub(crate) fn looks_like_pose_csv(bytes: &[u8]) -> bool {
-    let text = String::from_utf8_lossy(bytes);
-    lines(&text)
-        .map(|(_, l)| l.trim())
+    text_lines(bytes)
+        .map(|(_, l)| l.unwrap_or_default().trim())
         .find(|l| !l.is_empty() && !l.starts_with('#'))
         .is_some_and(|l| {
             l.get(..6)
@@ -109,18 +102,11 @@ pub fn parse_pose_csv(bytes: &[u8], path: &Path) -> Result<PoseSequence, PoseErr
         line,
         message,
     };
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
-        csv_error(line, "not valid UTF-8 text".into())
-    })?;
     let mut header: Option<Header> = None;
     let mut to_genu = Isometry3::identity();
     let mut frames = Vec::new();
-    for (n, raw) in lines(text) {
+    for (n, raw) in text_lines(bytes) {
+        let raw = raw.ok_or_else(|| csv_error(n, "not valid UTF-8 text".into()))?;
         let line = raw.trim();
         if line.is_empty() {
             continue;

@@ -287,7 +287,7 @@ pub fn write_toml(path: &Path, file: &TrajectoryFile) -> Result<(), FitError> {
 /// Reads and checks `trajectory.toml` (format, version, finite coefficients, a consistent range).
 /// [`TrajectoryFile::trajectory`] then applies the device's own check.
 pub fn read_toml(path: &Path) -> Result<TrajectoryFile, FitError> {
-    let text = std::fs::read_to_string(path).map_err(|source| FitError::Io {
+    let text = crate::io::text::read_text(path).map_err(|source| FitError::Io {
         path: path.to_path_buf(),
         source,
     })?;

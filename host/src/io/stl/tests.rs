@@ -528,3 +528,27 @@ mod mutations {
         }
     }
 }
+
+/// `auto`: a 60 mm cube written in millimetres (60 units wide) is read as millimetres with a
+/// note; the same cube in metres (0.06 wide) and a 1 m cube stay metres.
+#[test]
+fn auto_length_unit_takes_a_wide_mesh_as_millimetres() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.stl");
+    std::fs::write(&path, cube_ascii(60.0)).unwrap();
+    let (mesh, note) = read_mesh_auto(&path).unwrap();
+    let width = mesh.bounding_box().unwrap().extent_m();
+    assert!(width.iter().all(|w| (w - 0.06).abs() < 1e-12), "{width:?}");
+    let note = note.unwrap();
+    assert!(
+        note.contains("60 units wide: taken as millimetres"),
+        "{note}"
+    );
+    for scale in [0.06, 1.0] {
+        std::fs::write(&path, cube_ascii(scale)).unwrap();
+        let (mesh, note) = read_mesh_auto(&path).unwrap();
+        assert!(note.is_none());
+        let w = mesh.bounding_box().unwrap().extent_m()[0];
+        assert!((w - scale).abs() < 1e-12, "{w}");
+    }
+}

@@ -49,7 +49,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::inverse_dynamics::{
-    ForcesError, GRAVITY_LAB_M_S2, InverseDynamicsOptions, TrialRun, run_trial,
+    ForcesError, GRAVITY_LAB_M_S2, InverseDynamicsOptions, TrialRun, run_trial_with,
 };
 use crate::msk::external::generalised_force;
 use crate::msk::gait::{GaitError, StanceCurve};
@@ -430,15 +430,31 @@ pub fn run(
     osim: &crate::io::osim::Model,
     options: &InverseDynamicsOptions,
     config: StaticOptConfig,
+    progress: impl FnMut(usize, usize),
+) -> Result<ForcesRun, ForcesError> {
+    let trial = crate::io::c3d::read_c3d(path)?;
+    run_with(trial, None, knee, osim, options, config, progress)
+}
+
+/// [`run`] on a trial already read, with the marker set `set` (`None`: the first built-in
+/// set that fits, [`crate::msk::marker_set::resolve`]).
+pub fn run_with(
+    trial: crate::io::trial::Trial,
+    set: Option<&crate::msk::marker_set::MarkerSet>,
+    knee: KneeModel,
+    osim: &crate::io::osim::Model,
+    options: &InverseDynamicsOptions,
+    config: StaticOptConfig,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<ForcesRun, ForcesError> {
-    let trial = run_trial(path, knee, options, |done| progress(0, done))?;
-    let leg = Leg::from_markers(osim, &trial.trial.markers, options.side).map_err(|source| {
-        ForcesError::MuscleModel {
-            path: path.to_path_buf(),
+    let path = trial.source.clone();
+    let trial = run_trial_with(trial, set, knee, options, |done| progress(0, done))?;
+    let leg = Leg::from_labels(osim, &trial.trial.markers, &trial.labels, options.side).map_err(
+        |source| ForcesError::MuscleModel {
+            path: path.clone(),
             source: Box::new(source),
-        }
-    })?;
+        },
+    )?;
     let contact = contact_forces(&trial, &leg.muscles, options, config, |done| {
         progress(1, done)
     })?;

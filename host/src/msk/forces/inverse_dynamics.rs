@@ -47,6 +47,7 @@ use crate::msk::derivatives::{
 };
 use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
 use crate::msk::inertia::InertialParameters;
+use crate::msk::marker_set::MarkerSet;
 use crate::msk::mko::{FrameStatus, Kinematics, MkoError, MkoOptions, solve_trial};
 use crate::msk::model::{KneeModel, Model, ModelError};
 use crate::msk::newton_euler::{KneeLoads, SegmentMotion, knee_loads};
@@ -95,8 +96,8 @@ pub enum ForcesError {
     /// The C3D file cannot be read.
     #[error(transparent)]
     C3d(#[from] C3dError),
-    /// No reference pose from the markers.
-    #[error("{}: no reference pose: {source}", path.display())]
+    /// No reference pose from the markers (the reason follows as the error's source).
+    #[error("{}: no reference pose", path.display())]
     Reference {
         /// The trial.
         path: PathBuf,
@@ -416,18 +417,40 @@ pub struct TrialRun {
     pub kinematics: Kinematics,
     /// Inverse dynamics up to the knee.
     pub dynamics: KneeInverseDynamics,
+    /// The marker labels used, and what resolving the marker set did.
+    pub labels: MarkerLabels,
 }
 
-/// Reads the C3D at `path` and runs the whole pipeline (module docs) with the Grand Challenge
-/// marker set; `progress(done)` after each kinematics frame.
+/// Reads the C3D at `path` and runs the whole pipeline (module docs) with the first built-in
+/// marker set that fits ([`crate::msk::marker_set::resolve`]); `progress(done)` after each
+/// kinematics frame.
 pub fn run_trial(
     path: &std::path::Path,
     knee: KneeModel,
     options: &InverseDynamicsOptions,
     progress: impl FnMut(usize),
 ) -> Result<TrialRun, ForcesError> {
-    let trial = read_c3d(path)?;
-    let labels = MarkerLabels::grand_challenge(options.side);
+    run_trial_with(read_c3d(path)?, None, knee, options, progress)
+}
+
+/// [`run_trial`] on a trial already read, with the marker set `set` (`None`: the first
+/// built-in set that fits).
+pub fn run_trial_with(
+    trial: Trial,
+    set: Option<&MarkerSet>,
+    knee: KneeModel,
+    options: &InverseDynamicsOptions,
+    progress: impl FnMut(usize),
+) -> Result<TrialRun, ForcesError> {
+    let path = trial.source.clone();
+    let path = path.as_path();
+    let labels =
+        crate::msk::marker_set::resolve(&trial.markers, set, options.side).map_err(|e| {
+            ForcesError::Reference {
+                path: path.to_path_buf(),
+                source: e.into(),
+            }
+        })?;
     let (pose, _) =
         reference_from_markers(&trial.markers, &labels, options.side).map_err(|source| {
             ForcesError::Reference {
@@ -451,5 +474,6 @@ pub fn run_trial(
         model,
         kinematics,
         dynamics,
+        labels,
     })
 }
