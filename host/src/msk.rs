@@ -35,7 +35,9 @@
 //! - [`mko`]: multibody kinematic optimisation, frame by frame (Newton on the KKT system, with
 //!   the contact points iterated on flexion).
 //! - [`angles`]: hip, knee and ankle angles (Z-X-Y) of a solved configuration.
-//! - [`from_markers`]: path (a), a leg's reference pose from a movement trial's markers alone.
+//! - [`from_markers`]: path (a), a leg's reference pose from a movement trial's markers alone;
+//!   [`marker_set`]: which labels play which role (`markers.toml`, the built-in sets, subject
+//!   prefixes and fallbacks).
 //! - [`reference`](mod@reference): a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set;
