@@ -154,3 +154,48 @@ fn missing_roles_are_named_once() {
         "{err}"
     );
 }
+
+/// Stair ascent (JW, subject prefix, fewer markers): the leg leaves the capture volume, so the
+/// trial is cut to its longest run of solved frames (with a note) and every stance frame of
+/// it solves; the two-leg squat solves throughout.
+#[test]
+fn stair_and_squat_run_with_their_stance_solved() {
+    let stair = genu_host::data_or_skip!("gc4-jw/jw_stairupf1.c3d");
+    let squat = genu_host::data_or_skip!("gc4-jw/jw_2legsquat1.c3d");
+    let dir = tempfile::tempdir().unwrap();
+    let out = common::ok(
+        genu()
+            .arg("forces")
+            .arg(&stair)
+            .args(["--mass-kg", "66.7", "--json", "--out"])
+            .arg(dir.path()),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("subject prefix `JW:`"), "{err}");
+    assert!(
+        err.contains("the trial is cut to its longest run of solved frames"),
+        "{err}"
+    );
+    for (path, frames) in [(&stair, None), (&squat, Some(1637))] {
+        let j = json(
+            genu()
+                .arg("forces")
+                .arg(path)
+                .args(["--mass-kg", "66.7", "--json", "--out"])
+                .arg(dir.path()),
+        );
+        let c = &j["contact"];
+        let (solved, total) = (
+            c["frames_solved"].as_f64().unwrap(),
+            c["frames"].as_f64().unwrap(),
+        );
+        assert!(total > 100.0 && solved >= 0.95 * total, "{j}");
+        assert!(
+            c["max_equilibrium_residual"].as_f64().unwrap() < 1e-6,
+            "{j}"
+        );
+        if let Some(n) = frames {
+            assert_eq!(j["stance_frames"], n, "{j}");
+        }
+    }
+}

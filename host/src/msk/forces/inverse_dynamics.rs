@@ -406,6 +406,67 @@ pub fn knee_inverse_dynamics(
     })
 }
 
+/// A trial whose kinematics leave frames unsolved (the leg leaves the capture volume, as on
+/// stairs) cut to its longest run of solved frames, with a note; `None` when every frame is
+/// solved or no run has the [`MIN_CUT_FRAMES`] the filter needs. The derivatives are filtered
+/// over the whole trial, so every frame of it must be solved (module docs).
+fn cut_to_solved(trial: &Trial, kinematics: &Kinematics) -> Option<(Trial, Kinematics, String)> {
+    let solved: Vec<bool> = kinematics
+        .frames
+        .iter()
+        .map(|f| f.status.is_solved())
+        .collect();
+    if solved.iter().all(|&s| s) {
+        return None;
+    }
+    let (mut best, mut start) = ((0, 0), None);
+    for (i, &s) in solved.iter().chain(std::iter::once(&false)).enumerate() {
+        match (s, start) {
+            (true, None) => start = Some(i),
+            (false, Some(a)) => {
+                if i - a > best.1 - best.0 {
+                    best = (a, i);
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    let (a, b) = best;
+    if b - a < MIN_CUT_FRAMES {
+        return None;
+    }
+    let n = trial.markers.labels.len();
+    let mut cut = trial.clone();
+    cut.markers.frame_count = b - a;
+    cut.markers.positions_m = trial.markers.positions_m[a * n..b * n].to_vec();
+    let k = trial.analog.samples_per_frame;
+    for channel in &mut cut.analog.samples {
+        let (from, to) = ((a * k).min(channel.len()), (b * k).min(channel.len()));
+        *channel = channel[from..to].to_vec();
+    }
+    cut.first_frame = trial.first_frame + a;
+    let cut_kinematics = Kinematics {
+        marker_names: kinematics.marker_names.clone(),
+        frames: kinematics.frames[a..b].to_vec(),
+        marker_residual_m: kinematics.marker_residual_m[a..b].to_vec(),
+    };
+    let note = format!(
+        "the kinematics solve {} of {} frames: the trial is cut to its longest run of solved \
+         frames, file frames {}-{} ({:.3}-{:.3} s)",
+        solved.iter().filter(|&&s| s).count(),
+        solved.len(),
+        cut.first_frame,
+        cut.first_frame + (b - a) - 1,
+        cut.start_time_s(),
+        cut.end_time_s()
+    );
+    Some((cut, cut_kinematics, note))
+}
+
+/// Fewest solved frames [`cut_to_solved`] keeps (a quarter of a second at 120 Hz).
+pub const MIN_CUT_FRAMES: usize = 30;
+
 /// Everything [`run_trial`] computed.
 #[derive(Debug, Clone)]
 pub struct TrialRun {
@@ -444,7 +505,7 @@ pub fn run_trial_with(
 ) -> Result<TrialRun, ForcesError> {
     let path = trial.source.clone();
     let path = path.as_path();
-    let labels =
+    let mut labels =
         crate::msk::marker_set::resolve(&trial.markers, set, options.side).map_err(|e| {
             ForcesError::Reference {
                 path: path.to_path_buf(),
@@ -467,6 +528,13 @@ pub fn run_trial_with(
             path: path.to_path_buf(),
             source,
         })?;
+    let (trial, kinematics) = match cut_to_solved(&trial, &kinematics) {
+        Some((cut, cut_kinematics, note)) => {
+            labels.notes.push(note);
+            (cut, cut_kinematics)
+        }
+        None => (trial, kinematics),
+    };
     let foot: Vec<&str> = labels.foot.iter().map(String::as_str).collect();
     let dynamics = knee_inverse_dynamics(&trial, &model, &kinematics, &foot, options)?;
     Ok(TrialRun {
