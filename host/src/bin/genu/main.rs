@@ -16,6 +16,8 @@ mod inspect;
 mod kinematics;
 mod output;
 mod reduce;
+mod register;
+mod register_study;
 mod stream;
 mod validate;
 
@@ -66,6 +68,13 @@ enum Command {
     /// measured forces: RMSE, R², peak errors, plots, CSV and .sto (`--json`: one object per
     /// model).
     Validate(validate::ValidateArgs),
+    /// Register femur and tibia models onto biplane (EOS) or fluoroscopy views of each posture
+    /// (masks or contours) and write the pose CSV `genu contact` reads; optionally the contact
+    /// points and their fit too (`squat.toml`).
+    Register(register::RegisterArgs),
+    /// The registration error study on synthetic EOS views of the shared meshes: pose and
+    /// contact-point RMSE per condition (table, plot, every trial).
+    RegisterStudy(register_study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -82,6 +91,8 @@ fn main() -> ExitCode {
         Command::Reduce(args) => reduce::run(&args),
         Command::Forces(args) => forces::run(&args),
         Command::Validate(args) => validate::run(&args),
+        Command::Register(args) => register::run(&args),
+        Command::RegisterStudy(args) => register_study::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
