@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use genu_core::config::DeviceConfig;
 use genu_core::estimator::{DEFAULT_GROUPS, DEFAULT_VARIABLES, DefaultEstimator};
-use genu_core::qp::{ActiveSet, DualNewton, Problem, Settings, Solver};
+use genu_core::qp::{ActiveSet, DualNewton, Problem, Solver};
 use genu_core::reduced::stand_in;
 use genu_host::device::bench_qp::{self, Sequence};
 use genu_host::device::qp_reference::ReferenceSolver;
