@@ -213,9 +213,13 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
             knees.push(KneeChoice::Pcp);
         }
     }
-    let mass_kg = args.model.mass_kg;
     // Every option and output is checked before the first model runs.
-    args.model.options()?;
+    let trial_data = crate::forces::read_trial(&trial)?;
+    let options = args.model.options(
+        &trial_data,
+        crate::forces::is_default_trial(args.trial.as_deref()),
+    )?;
+    let mass_kg = options.body_mass_kg;
     for &knee in &knees {
         knee_model(knee, args.model.trajectory.as_deref()).exit(Exit::Usage)?;
     }
@@ -249,7 +253,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     let mut incomplete = Vec::new();
     for knee in knees {
         let name = knee.name();
-        let forces = run_pipeline(&trial, knee, &args.model, &osim)?;
+        let forces = run_pipeline(&trial_data, knee, &args.model, &osim, &options)?;
         let stance = &forces.trial.dynamics.stance;
         let measured = implant_curves(
             &implant,

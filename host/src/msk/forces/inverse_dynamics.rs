@@ -47,6 +47,7 @@ use crate::msk::derivatives::{
 };
 use crate::msk::from_markers::{FromMarkersError, MarkerLabels, reference_from_markers};
 use crate::msk::inertia::InertialParameters;
+use crate::msk::marker_set::MarkerSet;
 use crate::msk::mko::{FrameStatus, Kinematics, MkoError, MkoOptions, solve_trial};
 use crate::msk::model::{KneeModel, Model, ModelError};
 use crate::msk::newton_euler::{KneeLoads, SegmentMotion, knee_loads};
@@ -95,8 +96,8 @@ pub enum ForcesError {
     /// The C3D file cannot be read.
     #[error(transparent)]
     C3d(#[from] C3dError),
-    /// No reference pose from the markers.
-    #[error("{}: no reference pose: {source}", path.display())]
+    /// No reference pose from the markers (the reason follows as the error's source).
+    #[error("{}: no reference pose", path.display())]
     Reference {
         /// The trial.
         path: PathBuf,
@@ -405,6 +406,67 @@ pub fn knee_inverse_dynamics(
     })
 }
 
+/// A trial whose kinematics leave frames unsolved (the leg leaves the capture volume, as on
+/// stairs) cut to its longest run of solved frames, with a note; `None` when every frame is
+/// solved or no run has the [`MIN_CUT_FRAMES`] the filter needs. The derivatives are filtered
+/// over the whole trial, so every frame of it must be solved (module docs).
+fn cut_to_solved(trial: &Trial, kinematics: &Kinematics) -> Option<(Trial, Kinematics, String)> {
+    let solved: Vec<bool> = kinematics
+        .frames
+        .iter()
+        .map(|f| f.status.is_solved())
+        .collect();
+    if solved.iter().all(|&s| s) {
+        return None;
+    }
+    let (mut best, mut start) = ((0, 0), None);
+    for (i, &s) in solved.iter().chain(std::iter::once(&false)).enumerate() {
+        match (s, start) {
+            (true, None) => start = Some(i),
+            (false, Some(a)) => {
+                if i - a > best.1 - best.0 {
+                    best = (a, i);
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    let (a, b) = best;
+    if b - a < MIN_CUT_FRAMES {
+        return None;
+    }
+    let n = trial.markers.labels.len();
+    let mut cut = trial.clone();
+    cut.markers.frame_count = b - a;
+    cut.markers.positions_m = trial.markers.positions_m[a * n..b * n].to_vec();
+    let k = trial.analog.samples_per_frame;
+    for channel in &mut cut.analog.samples {
+        let (from, to) = ((a * k).min(channel.len()), (b * k).min(channel.len()));
+        *channel = channel[from..to].to_vec();
+    }
+    cut.first_frame = trial.first_frame + a;
+    let cut_kinematics = Kinematics {
+        marker_names: kinematics.marker_names.clone(),
+        frames: kinematics.frames[a..b].to_vec(),
+        marker_residual_m: kinematics.marker_residual_m[a..b].to_vec(),
+    };
+    let note = format!(
+        "the kinematics solve {} of {} frames: the trial is cut to its longest run of solved \
+         frames, file frames {}-{} ({:.3}-{:.3} s)",
+        solved.iter().filter(|&&s| s).count(),
+        solved.len(),
+        cut.first_frame,
+        cut.first_frame + (b - a) - 1,
+        cut.start_time_s(),
+        cut.end_time_s()
+    );
+    Some((cut, cut_kinematics, note))
+}
+
+/// Fewest solved frames [`cut_to_solved`] keeps (a quarter of a second at 120 Hz).
+pub const MIN_CUT_FRAMES: usize = 30;
+
 /// Everything [`run_trial`] computed.
 #[derive(Debug, Clone)]
 pub struct TrialRun {
@@ -416,18 +478,40 @@ pub struct TrialRun {
     pub kinematics: Kinematics,
     /// Inverse dynamics up to the knee.
     pub dynamics: KneeInverseDynamics,
+    /// The marker labels used, and what resolving the marker set did.
+    pub labels: MarkerLabels,
 }
 
-/// Reads the C3D at `path` and runs the whole pipeline (module docs) with the Grand Challenge
-/// marker set; `progress(done)` after each kinematics frame.
+/// Reads the C3D at `path` and runs the whole pipeline (module docs) with the first built-in
+/// marker set that fits ([`crate::msk::marker_set::resolve`]); `progress(done)` after each
+/// kinematics frame.
 pub fn run_trial(
     path: &std::path::Path,
     knee: KneeModel,
     options: &InverseDynamicsOptions,
     progress: impl FnMut(usize),
 ) -> Result<TrialRun, ForcesError> {
-    let trial = read_c3d(path)?;
-    let labels = MarkerLabels::grand_challenge(options.side);
+    run_trial_with(read_c3d(path)?, None, knee, options, progress)
+}
+
+/// [`run_trial`] on a trial already read, with the marker set `set` (`None`: the first
+/// built-in set that fits).
+pub fn run_trial_with(
+    trial: Trial,
+    set: Option<&MarkerSet>,
+    knee: KneeModel,
+    options: &InverseDynamicsOptions,
+    progress: impl FnMut(usize),
+) -> Result<TrialRun, ForcesError> {
+    let path = trial.source.clone();
+    let path = path.as_path();
+    let mut labels =
+        crate::msk::marker_set::resolve(&trial.markers, set, options.side).map_err(|e| {
+            ForcesError::Reference {
+                path: path.to_path_buf(),
+                source: e.into(),
+            }
+        })?;
     let (pose, _) =
         reference_from_markers(&trial.markers, &labels, options.side).map_err(|source| {
             ForcesError::Reference {
@@ -444,6 +528,13 @@ pub fn run_trial(
             path: path.to_path_buf(),
             source,
         })?;
+    let (trial, kinematics) = match cut_to_solved(&trial, &kinematics) {
+        Some((cut, cut_kinematics, note)) => {
+            labels.notes.push(note);
+            (cut, cut_kinematics)
+        }
+        None => (trial, kinematics),
+    };
     let foot: Vec<&str> = labels.foot.iter().map(String::as_str).collect();
     let dynamics = knee_inverse_dynamics(&trial, &model, &kinematics, &foot, options)?;
     Ok(TrialRun {
@@ -451,5 +542,6 @@ pub fn run_trial(
         model,
         kinematics,
         dynamics,
+        labels,
     })
 }
