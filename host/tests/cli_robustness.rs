@@ -591,3 +591,21 @@ fn a_marker_glitch_is_left_out_of_its_frame_and_counted() {
     assert_eq!(json["frames_solved"], json["frames"], "{json}");
     assert!(stderr(&run).contains("RShankLateral"), "{}", stderr(&run));
 }
+
+/// Item 10: `validate --side left` against an implant CSV (which does not say which knee it
+/// instruments; JW's is a right knee) is said, not accepted without a word.
+#[test]
+fn a_left_leg_against_an_implant_csv_is_warned_about() {
+    let Some(_) = jw() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = genu()
+        .args(["validate", "--knee", "lcp", "--side", "left", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        stderr(&run).contains("warning: --side left") && stderr(&run).contains("right knees"),
+        "{}",
+        stderr(&run)
+    );
+}

@@ -206,6 +206,14 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     };
     let implant = read_implant_csv(&implant_path)
         .with_context(|| format!("cannot read {}", implant_path.display()))?;
+    if args.model.side == genu_host::Side::Left {
+        // An implant CSV does not say which knee it instruments; the shared data's (JW's, DM's)
+        // are right knees (data README), so a left leg against one is most likely a mistake.
+        eprintln!(
+            "warning: --side left: {} holds one instrumented knee's forces and does not say              which; the Grand Challenge implants (JW, DM) are right knees, so make sure this              one is a left knee",
+            implant_path.display()
+        );
+    }
     let mut knees = args.knee.clone();
     if knees.is_empty() {
         knees = vec![KneeChoice::Lcp, KneeChoice::Spp];

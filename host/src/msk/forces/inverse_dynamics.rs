@@ -450,6 +450,12 @@ fn cut_to_solved(trial: &Trial, kinematics: &Kinematics) -> Option<(Trial, Kinem
         marker_names: kinematics.marker_names.clone(),
         frames: kinematics.frames[a..b].to_vec(),
         marker_residual_m: kinematics.marker_residual_m[a..b].to_vec(),
+        marker_outliers: kinematics
+            .marker_outliers
+            .iter()
+            .filter(|&&(f, _)| (a..b).contains(&f))
+            .map(|&(f, m)| (f - a, m))
+            .collect(),
     };
     let note = format!(
         "the kinematics solve {} of {} frames: the trial is cut to its longest run of solved \
