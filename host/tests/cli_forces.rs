@@ -157,7 +157,7 @@ fn missing_roles_are_named_once() {
 
 /// Stair ascent (JW, subject prefix, fewer markers): the leg leaves the capture volume, so the
 /// trial is cut to its longest run of solved frames (with a note) and every stance frame of
-/// it solves; the two-leg squat solves throughout.
+/// it solves; the two-leg squat solves throughout, its deepest frames refused as implausible.
 #[test]
 fn stair_and_squat_run_with_their_stance_solved() {
     let stair = genu_host::data_or_skip!("gc4-jw/jw_stairupf1.c3d");
@@ -176,26 +176,47 @@ fn stair_and_squat_run_with_their_stance_solved() {
         err.contains("the trial is cut to its longest run of solved frames"),
         "{err}"
     );
-    for (path, frames) in [(&stair, None), (&squat, Some(1637))] {
-        let j = json(
-            genu()
-                .arg("forces")
-                .arg(path)
-                .args(["--mass-kg", "66.7", "--json", "--out"])
-                .arg(dir.path()),
-        );
-        let c = &j["contact"];
-        let (solved, total) = (
-            c["frames_solved"].as_f64().unwrap(),
-            c["frames"].as_f64().unwrap(),
-        );
-        assert!(total > 100.0 && solved >= 0.95 * total, "{j}");
-        assert!(
-            c["max_equilibrium_residual"].as_f64().unwrap() < 1e-6,
-            "{j}"
-        );
-        if let Some(n) = frames {
-            assert_eq!(j["stance_frames"], n, "{j}");
-        }
-    }
+    let j = json(
+        genu()
+            .arg("forces")
+            .arg(&stair)
+            .args(["--mass-kg", "66.7", "--json", "--out"])
+            .arg(dir.path()),
+    );
+    let c = &j["contact"];
+    let (solved, total) = (
+        c["frames_solved"].as_f64().unwrap(),
+        c["frames"].as_f64().unwrap(),
+    );
+    assert!(total > 100.0 && solved >= 0.95 * total, "{j}");
+    assert!(
+        c["max_equilibrium_residual"].as_f64().unwrap() < 1e-6,
+        "{j}"
+    );
+    // The squat: static optimisation solves every one of its 1637 stance frames, but in the
+    // deepest flexion some ask a muscle (peroneus tertius) for more than the plausible 4 F0,
+    // and those are refused as implausible (issue 18): a partial result, exit 5, every failed
+    // frame failed for that reason and no other.
+    let out = genu()
+        .arg("forces")
+        .arg(&squat)
+        .args(["--mass-kg", "66.7", "--json", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(matches!(out.status.code(), Some(0 | 5)), "{j}");
+    assert_eq!(j["stance_frames"], 1637, "{j}");
+    let c = &j["contact"];
+    let failed = c["failed_frames"].as_array().unwrap();
+    assert!(failed.iter().all(|f| f["status"] == "implausible"), "{j}");
+    assert_eq!(
+        c["frames_solved"].as_u64().unwrap() + failed.len() as u64,
+        c["frames"].as_u64().unwrap(),
+        "{j}"
+    );
+    assert!(
+        c["max_equilibrium_residual"].as_f64().unwrap() < 1e-6,
+        "{j}"
+    );
 }
