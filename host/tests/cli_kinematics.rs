@@ -33,6 +33,7 @@ fn jw_og3_outputs_have_the_issue_names() {
             "frames",
             "frames_solved",
             "goniometer_r",
+            "marker_outliers",
             "marker_rms_mm_mean",
             "max_constraint_residual",
             "peak_flexion_error_deg",

@@ -210,7 +210,7 @@ fn jw_og3_unscalable_muscle_and_infeasible_frames() {
         let text = e.to_string();
         assert!(text.contains(&format!("frame {frame}:")), "{text}");
         assert!(
-            matches!(e.status(), "infeasible" | "not_converged"),
+            matches!(e.status(), "infeasible" | "not_converged" | "implausible"),
             "{}",
             e.status()
         );
