@@ -609,3 +609,36 @@ fn a_left_leg_against_an_implant_csv_is_warned_about() {
         stderr(&run)
     );
 }
+
+/// Item 12: `contact --poses p.csv --out p.csv` is refused (exit 4) and the poses file kept.
+#[test]
+fn contact_refuses_to_write_over_its_poses() {
+    let (Some(femur), Some(tibia)) = (
+        genu_host::io::data::require("cli_robustness", "gc6-dm/Femur.stl"),
+        genu_host::io::data::require("cli_robustness", "gc6-dm/Tibia.stl"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let poses = dir.path().join("p.csv");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/squat-lenhart2015-poses.csv"),
+        &poses,
+    )
+    .unwrap();
+    let before = std::fs::read(&poses).unwrap();
+    let run = genu()
+        .arg("contact")
+        .arg("--femur")
+        .arg(&femur)
+        .arg("--tibia")
+        .arg(&tibia)
+        .arg("--poses")
+        .arg(&poses)
+        .arg("--out")
+        .arg(&poses)
+        .output()
+        .unwrap();
+    assert_eq!(code(&run), Some(4), "{}", stderr(&run));
+    assert_eq!(std::fs::read(&poses).unwrap(), before);
+}
