@@ -24,19 +24,7 @@ fn dm() -> Option<Dm> {
 }
 
 fn contact(dm: &Dm, poses: &Path, out: &Path, extra: &[&str]) -> Output {
-    genu()
-        .arg("contact")
-        .arg("--femur")
-        .arg(&dm.femur)
-        .arg("--tibia")
-        .arg(&dm.tibia)
-        .arg("--poses")
-        .arg(poses)
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .output()
-        .unwrap()
+    common::contact(&dm.femur, &dm.tibia, poses, out, extra)
 }
 
 const HEADER: &str = "frame,flexion_deg,\

@@ -302,19 +302,7 @@ fn dm() -> Option<[PathBuf; 3]> {
 }
 
 fn contact(dm: &[PathBuf; 3], poses: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    genu()
-        .arg("contact")
-        .arg("--femur")
-        .arg(&dm[0])
-        .arg("--tibia")
-        .arg(&dm[1])
-        .arg("--poses")
-        .arg(poses)
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .output()
-        .unwrap()
+    common::contact(&dm[0], &dm[1], poses, out, extra)
 }
 
 /// Item 11: when every frame fails, the existing `--out` stays as it was (exit 6); on main it
@@ -627,18 +615,7 @@ fn contact_refuses_to_write_over_its_poses() {
     )
     .unwrap();
     let before = std::fs::read(&poses).unwrap();
-    let run = genu()
-        .arg("contact")
-        .arg("--femur")
-        .arg(&femur)
-        .arg("--tibia")
-        .arg(&tibia)
-        .arg("--poses")
-        .arg(&poses)
-        .arg("--out")
-        .arg(&poses)
-        .output()
-        .unwrap();
+    let run = common::contact(&femur, &tibia, &poses, &poses, &[]);
     assert_eq!(code(&run), Some(4), "{}", stderr(&run));
     assert_eq!(std::fs::read(&poses).unwrap(), before);
 }

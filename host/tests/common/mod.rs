@@ -3,6 +3,7 @@
 // Each test crate uses its own subset.
 #![allow(dead_code)]
 
+use std::path::Path;
 use std::process::{Command, Output};
 
 /// The `genu` binary of this build.
@@ -41,4 +42,21 @@ pub fn fails(cmd: &mut Command) -> String {
     assert!(!out.status.success(), "{cmd:?} succeeded; stderr: {err}");
     assert!(!err.contains("panicked"), "{cmd:?} panicked: {err}");
     err
+}
+
+/// Runs `genu contact --femur F --tibia T --poses P --out O EXTRA…` (it may fail).
+pub fn contact(femur: &Path, tibia: &Path, poses: &Path, out: &Path, extra: &[&str]) -> Output {
+    genu()
+        .arg("contact")
+        .arg("--femur")
+        .arg(femur)
+        .arg("--tibia")
+        .arg(tibia)
+        .arg("--poses")
+        .arg(poses)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("genu runs")
 }

@@ -85,11 +85,12 @@ impl ModelArgs {
     /// (`default_trial`), else an error; a mass outside the plausible range is refused unless
     /// `--allow-implausible-mass`.
     pub fn options(&self, trial: &Trial, default_trial: bool) -> Result<InverseDynamicsOptions> {
-        if let Some(m) = self.mass_kg {
-            crate::mass::check_mass_kg(m, self.allow_implausible_mass)?;
-        }
-        let mass_kg = body_mass_kg(self.mass_kg, trial, default_trial)?;
-        crate::mass::check_mass_kg(mass_kg, self.allow_implausible_mass)?;
+        let mass_kg = body_mass_kg(
+            self.mass_kg,
+            self.allow_implausible_mass,
+            trial,
+            default_trial,
+        )?;
         Ok(InverseDynamicsOptions {
             body_mass_kg: mass_kg,
             side: self.side,
@@ -139,15 +140,18 @@ impl ModelArgs {
 }
 
 /// The body mass (kg): `--mass-kg` if given (a note when the file says otherwise), else the
-/// file's (C3D PROCESSING:Bodymass, with a note), else JW's for the default trial, else an error.
-pub fn body_mass_kg(given: Option<f64>, trial: &Trial, default_trial: bool) -> Result<f64> {
+/// file's (C3D PROCESSING:Bodymass, with a note), else JW's for the default trial, else an error;
+/// a given or read mass must pass [`crate::mass::check_mass_kg`].
+pub fn body_mass_kg(
+    given: Option<f64>,
+    allow_implausible: bool,
+    trial: &Trial,
+    default_trial: bool,
+) -> Result<f64> {
     let file = trial.subject.body_mass_kg;
     Ok(match (given, file) {
         (Some(m), _) => {
-            anyhow::ensure!(
-                m.is_finite() && m > 0.0,
-                "--mass-kg must be a positive number, got {m}"
-            );
+            crate::mass::check_mass_kg(m, allow_implausible)?;
             if let Some(f) = file.filter(|f| (f - m).abs() > 1e-9) {
                 eprintln!(
                     "note: {}: --mass-kg {m} kg instead of the file's {f} kg",
@@ -157,6 +161,7 @@ pub fn body_mass_kg(given: Option<f64>, trial: &Trial, default_trial: bool) -> R
             m
         }
         (None, Some(f)) => {
+            crate::mass::check_mass_kg(f, allow_implausible)?;
             eprintln!(
                 "note: {}: body mass {f} kg from the file (PROCESSING:Bodymass)",
                 trial.source.display()

@@ -178,10 +178,10 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
     let trial = crate::forces::read_trial(&trial_path)?;
     let mass_kg = crate::forces::body_mass_kg(
         args.mass_kg,
+        args.allow_implausible_mass,
         &trial,
         crate::forces::is_default_trial(args.trial.as_deref()),
     )?;
-    crate::mass::check_mass_kg(mass_kg, args.allow_implausible_mass)?;
     let side = args.side;
     let model = genu_host::io::osim::read(&model_path)?;
     let trajectory = trajectory(args.trajectory.as_deref())?;
