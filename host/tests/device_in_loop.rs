@@ -1,5 +1,5 @@
-//! Device in the loop over a pseudo-terminal: the firmware loop with genu-core's estimator runs
-//! in a thread on one end of a pty, the host streams a gait-like signal through a fault
+//! Device in the loop over a pseudo-terminal (and over the portable pipe link): the firmware
+//! loop with genu-core's estimator runs in a thread on one end of a pty, the host streams a gait-like signal through a fault
 //! injector (1 % of frames dropped, bit-flipped, truncated, duplicated or delayed) on the other.
 #![cfg(test)]
 
@@ -12,8 +12,10 @@ use genu_core::wire::{Message, estimate_flags};
 use genu_firmware_sim::gait;
 use genu_host::device::fault_injector::{FaultInjector, FaultRates};
 use genu_host::device::link::{
-    DeviceOptions, Session, StreamOptions, TimedSample, open_pty, spawn_device,
+    DeviceHandle, DeviceOptions, Session, StreamOptions, TimedSample, spawn_local_device,
 };
+#[cfg(unix)]
+use genu_host::device::link::{open_pty, spawn_device};
 
 const BODY_WEIGHT_N: f32 = 700.0;
 const RATE_HZ: u32 = 1000;
@@ -36,17 +38,30 @@ fn config_bytes() -> Vec<u8> {
     bytes
 }
 
+#[cfg(unix)]
 #[test]
 fn one_percent_corruption_every_sample_answered_or_lost_and_estimates_bit_identical() {
     let (host, device) = open_pty().unwrap();
     let handle =
         spawn_device::<DefaultEstimator, _>(device, DeviceOptions::simulated(RATE_HZ)).unwrap();
-    let tx = FaultInjector::new(
-        host.try_clone_native().unwrap(),
-        FaultRates::default(),
-        2026,
-    );
-    let mut session = Session::new(tx, host);
+    corrupted_stream(host.try_clone_native().unwrap(), host, handle);
+}
+
+/// The same on the portable link (two pipes, no serial port): what `--port pty` and `genu demo`
+/// use where there are no pseudo-terminals.
+#[test]
+fn the_same_holds_on_the_pipe_link() {
+    let device = spawn_local_device::<DefaultEstimator>(DeviceOptions::simulated(RATE_HZ)).unwrap();
+    corrupted_stream(device.tx, device.rx, device.handle);
+}
+
+fn corrupted_stream<W, R>(tx: W, rx: R, handle: DeviceHandle)
+where
+    W: std::io::Write,
+    R: std::io::Read + Send + 'static,
+{
+    let tx = FaultInjector::new(tx, FaultRates::default(), 2026);
+    let mut session = Session::new(tx, rx);
 
     session.upload_config(&config_bytes(), 1, TIMEOUT).unwrap();
     let samples = stream(6000);

@@ -376,14 +376,22 @@ pub fn read<const K: usize>(path: &Path) -> Result<DeviceConfig<K>, DeviceConfig
         })?;
         view.to_config(path)
     } else {
-        let bytes = std::fs::read(path).map_err(io)?;
-        let rejected = |source| DeviceConfigError::Rejected {
-            path: path.to_path_buf(),
-            source,
-        };
-        crc_first(&bytes).map_err(rejected)?;
-        DeviceConfig::from_bytes(&bytes).map_err(rejected)
+        decode(&std::fs::read(path).map_err(io)?, path)
     }
+}
+
+/// Decodes a binary configuration record (its CRC checked first); `path` names the source in
+/// errors.
+pub fn decode<const K: usize>(
+    bytes: &[u8],
+    path: &Path,
+) -> Result<DeviceConfig<K>, DeviceConfigError> {
+    let rejected = |source| DeviceConfigError::Rejected {
+        path: path.to_path_buf(),
+        source,
+    };
+    crc_first(bytes).map_err(rejected)?;
+    DeviceConfig::from_bytes(bytes).map_err(rejected)
 }
 
 /// The record's own CRC, checked before its header is believed: a record whose length is that

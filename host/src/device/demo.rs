@@ -1,8 +1,9 @@
 //! `genu demo`: the device in the loop on genu's own fixtures, nothing from the data directory.
 //!
 //! # Tour
-//! - [`DemoInputs::load`] finds the recorded-gait stream and the device configuration in
-//!   [`fixtures_dir`] ([`STREAM_FIXTURE`], [`CONFIG_FIXTURE`]); a missing fixture falls back to
+//! - [`DemoInputs::load`] takes the recorded-gait stream and the device configuration built
+//!   into genu ([`EMBEDDED_STREAM`], [`EMBEDDED_CONFIG`]), or finds them in a directory
+//!   ([`STREAM_FIXTURE`], [`CONFIG_FIXTURE`]), where a missing fixture falls back to
 //!   the synthetic gait ([`genu_firmware_sim::gait`]) or the stand-in configuration
 //!   ([`genu_core::reduced::stand_in`]) at [`STAND_IN_BODY_WEIGHT_N`], and [`DemoInputs`] says
 //!   which was used.
@@ -33,9 +34,9 @@ use crate::device::link::replay::{self, ReplaySummary};
 use crate::device::link::{self, DeviceOptions, LinkError, Session, StreamOptions, StreamRecord};
 use crate::device::stream::{self, StreamError, StreamSample};
 
-/// The recorded-gait stream fixture (JW og3), in [`fixtures_dir`].
+/// The recorded-gait stream fixture (JW og3).
 pub const STREAM_FIXTURE: &str = "jw-og3-stream.csv";
-/// The device configuration fixture (`genu reduce` of JW), in [`fixtures_dir`].
+/// The device configuration fixture (`genu reduce` of JW).
 pub const CONFIG_FIXTURE: &str = "jw-og3-device-config.bin";
 /// Body weight of the stand-in configuration and synthetic stream used when a fixture is
 /// missing (a round adult value, the one genu's firmware tests use).
@@ -44,24 +45,17 @@ pub const STAND_IN_BODY_WEIGHT_N: f32 = 700.0;
 pub const SYNTHETIC_RATE_HZ: u32 = 500;
 /// Length of the synthetic fallback stream: two strides of [`genu_firmware_sim::gait`].
 pub const SYNTHETIC_SAMPLES: u32 = 1100;
-/// Environment variable that overrides [`fixtures_dir`].
+/// Environment variable naming a fixtures directory (`genu demo --fixtures`).
 pub const FIXTURES_ENV: &str = "GENU_FIXTURES";
+/// [`STREAM_FIXTURE`] as built into genu (the workspace's `fixtures/` at compile time), so an
+/// installed `genu demo` needs no files beside it.
+pub const EMBEDDED_STREAM: &str = include_str!("../../../fixtures/jw-og3-stream.csv");
+/// [`CONFIG_FIXTURE`] as built into genu.
+pub const EMBEDDED_CONFIG: &[u8] = include_bytes!("../../../fixtures/jw-og3-device-config.bin");
 /// File names of `genu demo`'s outputs in its output directory.
 pub const CSV_NAME: &str = "demo-estimates.csv";
 /// See [`CSV_NAME`].
 pub const PLOT_NAME: &str = "demo-forces.png";
-
-/// The workspace's `fixtures/` (found at compile time from this crate's manifest), or
-/// `$GENU_FIXTURES` when set.
-pub fn fixtures_dir() -> PathBuf {
-    std::env::var_os(FIXTURES_ENV).map_or_else(
-        || {
-            let host = Path::new(env!("CARGO_MANIFEST_DIR"));
-            host.parent().unwrap_or(host).join("fixtures")
-        },
-        PathBuf::from,
-    )
-}
 
 /// Why the demo could not run.
 #[derive(Debug, thiserror::Error)]
@@ -78,9 +72,6 @@ pub enum DemoError {
     /// The link, the upload or the stream failed.
     #[error(transparent)]
     Link(#[from] LinkError),
-    /// The firmware loop could not start.
-    #[error("cannot start the firmware loop: {0}")]
-    Loop(genu_firmware_sim::LoopConfigError),
     /// The corruption rate is not a probability.
     #[error("corruption must be within 0..=1 of the frames, got {0}")]
     Corruption(f64),
@@ -105,6 +96,8 @@ pub enum Source {
     File(PathBuf),
     /// genu's built-in stand-in (synthetic gait or stand-in configuration).
     BuiltIn(&'static str),
+    /// A fixture built into genu at compile time (its file name).
+    Embedded(&'static str),
 }
 
 impl std::fmt::Display for Source {
@@ -112,6 +105,7 @@ impl std::fmt::Display for Source {
         match self {
             Self::File(path) => write!(f, "{}", path.display()),
             Self::BuiltIn(what) => f.write_str(what),
+            Self::Embedded(name) => write!(f, "{name} (built into genu)"),
         }
     }
 }
@@ -130,13 +124,21 @@ pub struct DemoInputs {
 }
 
 impl DemoInputs {
-    /// The fixtures in `dir` (`None`: [`fixtures_dir`]), each replaced by genu's stand-in
-    /// when its file does not exist. A fixture that exists but is bad is an error.
+    /// The fixtures in `dir`, each replaced by genu's stand-in when its file does not exist
+    /// (a fixture that exists but is bad is an error); `None`: the fixtures built into genu
+    /// ([`EMBEDDED_STREAM`], [`EMBEDDED_CONFIG`]).
     ///
     /// # Errors
     /// [`DemoError::Stream`] or [`DemoError::Config`] naming the file.
     pub fn load(dir: Option<&Path>) -> Result<Self, DemoError> {
-        let dir = dir.map_or_else(fixtures_dir, Path::to_path_buf);
+        let Some(dir) = dir else {
+            return Ok(Self {
+                samples: stream::parse(EMBEDDED_STREAM, Path::new(STREAM_FIXTURE))?,
+                stream_source: Source::Embedded(STREAM_FIXTURE),
+                config: device_config::decode(EMBEDDED_CONFIG, Path::new(CONFIG_FIXTURE))?,
+                config_source: Source::Embedded(CONFIG_FIXTURE),
+            });
+        };
         let stream_path = dir.join(STREAM_FIXTURE);
         let (samples, stream_source) = if stream_path.is_file() {
             (stream::read(&stream_path)?, Source::File(stream_path))
@@ -240,16 +242,10 @@ pub fn run(
     DefaultEstimator::new(&inputs.config).map_err(DemoError::Estimator)?;
     let rate_hz = replay::stream_rate_hz(&inputs.samples)?;
     let start = Instant::now();
-    let (host, device_end) = link::open_pty()?;
-    let handle =
-        link::spawn_device::<DefaultEstimator, _>(device_end, DeviceOptions::simulated(rate_hz))
-            .map_err(DemoError::Loop)?;
-    let tx = FaultInjector::new(
-        host.try_clone_native().map_err(LinkError::Pty)?,
-        FaultRates::default(),
-        options.seed,
-    );
-    let mut session = Session::new(tx, host);
+    let device = link::spawn_pty_device::<DefaultEstimator>(DeviceOptions::simulated(rate_hz))?;
+    let handle = device.handle;
+    let tx = FaultInjector::new(device.tx, FaultRates::default(), options.seed);
+    let mut session = Session::new(tx, device.rx);
     let outcome = stream_through(&mut session, inputs, options, progress);
     let host_crc = session.counters().crc_errors;
     let faults = session.tx_mut().counts();
@@ -288,7 +284,7 @@ pub fn run(
 
 /// Upload clean, stream with the faults on, `Hello` clean.
 fn stream_through(
-    session: &mut Session<FaultInjector<serialport::TTYPort>>,
+    session: &mut Session<FaultInjector<link::PtyTx>>,
     inputs: &DemoInputs,
     options: &DemoOptions,
     progress: &mut dyn FnMut(u64),
@@ -394,6 +390,7 @@ pub fn plot_title(inputs: &DemoInputs) -> String {
                 |n| n.to_string_lossy().into_owned()
             ),
             Source::BuiltIn(_) => "synthetic gait".to_owned(),
+            Source::Embedded(name) => (*name).to_owned(),
         }
     )
 }
@@ -454,5 +451,18 @@ mod tests {
         std::fs::write(dir.path().join(CONFIG_FIXTURE), b"GENU").unwrap();
         let e = DemoInputs::load(Some(dir.path())).unwrap_err().to_string();
         assert!(e.contains(CONFIG_FIXTURE), "{e}");
+    }
+
+    #[test]
+    fn the_built_in_fixtures_are_the_workspace_files() {
+        let embedded = DemoInputs::load(None).unwrap();
+        assert_eq!(embedded.stream_source, Source::Embedded(STREAM_FIXTURE));
+        assert_eq!(embedded.config_source, Source::Embedded(CONFIG_FIXTURE));
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures");
+        let files = DemoInputs::load(Some(&dir)).unwrap();
+        assert!(matches!(files.stream_source, Source::File(_)));
+        assert!(matches!(files.config_source, Source::File(_)));
+        assert_eq!(embedded.samples, files.samples);
+        assert_eq!(embedded.config, files.config);
     }
 }

@@ -26,9 +26,14 @@ pub mod process;
 pub mod replay;
 pub mod session;
 
-pub use device::{DeviceOptions, HostClock, StdioLink, run_stdio_device};
+pub use device::{
+    ChannelLink, DeviceHandle, DeviceOptions, HostClock, LocalDevice, StdioLink, run_stdio_device,
+    spawn_local_device,
+};
+#[cfg(all(feature = "serial", unix))]
+pub use port::open_pty;
 #[cfg(feature = "serial")]
-pub use port::{DeviceHandle, PortLink, open_pty, spawn_device};
+pub use port::{PortLink, PtyRx, PtyTx, spawn_device, spawn_pty_device};
 pub use process::{DeviceProcess, ProcessInput, STDIO_PREFIX};
 pub use session::{FrameSink, Session, StreamOptions, StreamRecord, TimedSample};
 
@@ -49,7 +54,7 @@ pub enum LinkError {
         source: serialport::Error,
     },
     /// A pseudo-terminal pair could not be made.
-    #[cfg(feature = "serial")]
+    #[cfg(all(feature = "serial", unix))]
     #[error("cannot create a pseudo-terminal pair: {0}")]
     Pty(serialport::Error),
     /// Reading or writing the port failed.
@@ -100,6 +105,9 @@ pub enum LinkError {
         /// Why.
         source: std::io::Error,
     },
+    /// The firmware loop's schedule is out of range.
+    #[error("cannot start the firmware loop: {0}")]
+    Loop(genu_firmware_sim::LoopConfigError),
     /// The device process could not be started or waited for.
     #[error("device command `{command}`: {source}")]
     Spawn {

@@ -6,9 +6,16 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// The `genu` binary of this build.
+/// The `genu` binary of this build, pointed at the data directory this test process found
+/// (`GENU_DATA`, else the nearest `shared/data` up from the crate), so that a run from another
+/// working directory (a temporary one) reads the same data.
 pub fn genu() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_genu"))
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_genu"));
+    cmd.env(
+        genu_host::io::data::DATA_ENV,
+        genu_host::io::data::data_dir(),
+    );
+    cmd
 }
 
 /// Runs `cmd`, which must succeed; its output.

@@ -16,9 +16,9 @@ pub struct DemoArgs {
     /// Output directory for `demo-estimates.csv` and `demo-forces.png` (created if needed).
     #[arg(long, value_name = "DIR", default_value = "genu-demo")]
     out: PathBuf,
-    /// Directory of the stream and configuration fixtures. Default: the workspace's `fixtures/`
-    /// (or `$GENU_FIXTURES`).
-    #[arg(long, value_name = "DIR")]
+    /// Directory of the stream and configuration fixtures (`jw-og3-stream.csv`,
+    /// `jw-og3-device-config.bin`). Default: the copies built into genu.
+    #[arg(long, value_name = "DIR", env = demo::FIXTURES_ENV)]
     fixtures: Option<PathBuf>,
     /// Percentage of the sample frames corrupted on the way to the device (dropped,
     /// bit-flipped, truncated, duplicated or delayed, evenly).
@@ -60,12 +60,10 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         ));
     }
     let inputs = DemoInputs::load(args.fixtures.as_deref())?;
-    let mut outputs = Outputs::new([demo::STREAM_FIXTURE, demo::CONFIG_FIXTURE].map(|name| {
-        args.fixtures
-            .clone()
-            .unwrap_or_else(demo::fixtures_dir)
-            .join(name)
-    }));
+    let mut outputs =
+        Outputs::new(args.fixtures.iter().flat_map(|dir| {
+            [demo::STREAM_FIXTURE, demo::CONFIG_FIXTURE].map(|name| dir.join(name))
+        }));
     let dir = outputs.dir(Some(&args.out))?;
     let csv = outputs.file(dir.join(demo::CSV_NAME))?;
     let png = outputs.file(dir.join(demo::PLOT_NAME))?;

@@ -28,6 +28,10 @@ mod validate;
 #[derive(Debug, Parser)]
 #[command(name = "genu", version, about, propagate_version = true)]
 struct Cli {
+    /// The data directory (trials, meshes and models recorded by others). Default: the first
+    /// `shared/data` in the working directory or above it (`./shared/data`, `../shared/data`, …).
+    #[arg(long, global = true, value_name = "DIR", env = genu_host::io::data::DATA_ENV)]
+    data: Option<std::path::PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -81,7 +85,11 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+    let cli = Cli::parse();
+    if let Some(dir) = &cli.data {
+        genu_host::io::data::set_data_dir(dir);
+    }
+    let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::Contact(args) => contact::run(&args),

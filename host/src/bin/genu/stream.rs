@@ -19,8 +19,8 @@ use crate::output::{self, Outputs};
 #[derive(Debug, clap::Args)]
 pub struct StreamArgs {
     /// The device: a serial port path; `pty` to run genu's firmware loop (the estimator of
-    /// the configuration) on a pseudo-terminal; or `stdio:COMMAND`, a process (run by `sh -c`)
-    /// that speaks the protocol on its stdin/stdout, e.g. `stdio:genu device` or the QEMU
+    /// the configuration) on a pseudo-terminal (a pair of pipes where there is none); or
+    /// `stdio:COMMAND`, a process (run by `sh -c` on Unix, without a shell elsewhere) that speaks the protocol on its stdin/stdout, e.g. `stdio:genu device` or the QEMU
     /// firmware (`stdio:firmware-sim/qemu/qemu.sh ELF`).
     #[arg(long, value_name = "PATH|pty|stdio:COMMAND")]
     port: String,
@@ -175,8 +175,7 @@ impl StreamJob<'_> {
 /// `genu stream` on a serial port or a pty (the firmware loop in a thread).
 fn stream_serial(job: &StreamJob<'_>, rate_hz: u32) -> Result<(StreamRecord, u64)> {
     let args = job.args;
-    let (host, device) = if args.port == "pty" {
-        let (host, device_end) = link::open_pty()?;
+    if args.port == "pty" {
         let options = DeviceOptions {
             loop_config: genu_firmware_sim::LoopConfig::new(
                 rate_hz,
@@ -184,26 +183,25 @@ fn stream_serial(job: &StreamJob<'_>, rate_hz: u32) -> Result<(StreamRecord, u64
             ),
             realtime: args.realtime,
         };
-        let handle = link::spawn_device::<DefaultEstimator, _>(device_end, options)
-            .context("cannot start the firmware loop")?;
-        (host, Some(handle))
-    } else {
-        let port = serialport::new(&args.port, args.baud)
-            .timeout(std::time::Duration::from_millis(100))
-            .open_native()
-            .map_err(|source| link::LinkError::Open {
-                path: PathBuf::from(&args.port),
-                source,
-            })?;
-        (port, None)
+        let device = link::spawn_pty_device::<DefaultEstimator>(options)?;
+        let mut session = Session::new(device.tx, device.rx);
+        let record = job.run(&mut session)?;
+        let crc = session.counters().crc_errors;
+        drop(session);
+        device.handle.stop();
+        return Ok((record, crc));
+    }
+    let open_error = |source| link::LinkError::Open {
+        path: PathBuf::from(&args.port),
+        source,
     };
-    let tx = host.try_clone_native().map_err(link::LinkError::Pty)?;
-    let mut session = Session::new(tx, host);
+    let port = serialport::new(&args.port, args.baud)
+        .timeout(std::time::Duration::from_millis(100))
+        .open()
+        .map_err(open_error)?;
+    let tx = port.try_clone().map_err(open_error)?;
+    let mut session = Session::new(tx, port);
     let record = job.run(&mut session)?;
     let crc = session.counters().crc_errors;
-    drop(session);
-    if let Some(handle) = device {
-        handle.stop();
-    }
     Ok((record, crc))
 }

@@ -1,11 +1,14 @@
-//! The firmware side of a host link: [`HostClock`], [`DeviceOptions`], and [`StdioLink`] with
-//! [`run_stdio_device`] (the loop on this process's stdin/stdout). The loop on a serial port
-//! or a pty is `super::port`'s.
+//! The firmware side of a host link: [`HostClock`], [`DeviceOptions`], [`ChannelLink`] (the
+//! loop's link over any blocking byte source and sink) with [`run_stdio_device`] (the loop on
+//! this process's stdin/stdout) and [`spawn_local_device`] (the loop in a thread, on two
+//! pipes). The loop on a serial port or a pty is `super::port`'s.
 
 use std::collections::VecDeque;
-use std::io::{self, Read as _, Write as _};
+use std::io;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
-use std::thread;
+use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
 use genu_firmware_sim::{Clock, Counters, Firmware, LoopConfig, LoopConfigError, Model};
@@ -79,25 +82,29 @@ impl DeviceOptions {
     }
 }
 
-/// The firmware's link on this process's stdin and stdout: a thread reads stdin (which blocks)
-/// into a channel, so `read_ready` never blocks; frames go to stdout, flushed per frame.
+/// A firmware link over a blocking byte source and sink: a thread reads the source into a
+/// channel, so `read_ready` never blocks; frames go to the sink, flushed per frame.
+/// [`StdioLink`] is this process's stdin/stdout; [`spawn_local_device`] runs one on a pair of
+/// pipes.
 #[derive(Debug)]
-pub struct StdioLink {
+pub struct ChannelLink<W> {
     rx: mpsc::Receiver<Vec<u8>>,
     pending: VecDeque<u8>,
     closed: bool,
-    out: io::Stdout,
+    out: W,
 }
 
-impl StdioLink {
-    /// Starts the stdin reader.
-    pub fn new() -> Self {
+/// The firmware's link on this process's stdin and stdout (`genu device`).
+pub type StdioLink = ChannelLink<io::Stdout>;
+
+impl<W> ChannelLink<W> {
+    /// Starts the reader thread on `source`; frames are written to `out`.
+    pub fn new<R: io::Read + Send + 'static>(mut source: R, out: W) -> Self {
         let (tx, rx) = mpsc::channel();
         thread::spawn(move || {
-            let mut stdin = io::stdin().lock();
             let mut buf = [0u8; 512];
             loop {
-                match stdin.read(&mut buf) {
+                match source.read(&mut buf) {
                     Ok(0) | Err(_) => return,
                     Ok(n) => {
                         if tx.send(buf[..n].to_vec()).is_err() {
@@ -111,11 +118,11 @@ impl StdioLink {
             rx,
             pending: VecDeque::new(),
             closed: false,
-            out: io::stdout(),
+            out,
         }
     }
 
-    /// Whether stdin has ended and every byte of it was read.
+    /// Whether the source has ended and every byte of it was read.
     pub fn is_closed(&self) -> bool {
         self.closed && self.pending.is_empty()
     }
@@ -134,17 +141,18 @@ impl StdioLink {
     }
 }
 
-impl Default for StdioLink {
-    fn default() -> Self {
-        Self::new()
+impl StdioLink {
+    /// The link on this process's stdin and stdout.
+    pub fn stdio() -> Self {
+        Self::new(io::stdin(), io::stdout())
     }
 }
 
-impl embedded_io::ErrorType for StdioLink {
+impl<W> embedded_io::ErrorType for ChannelLink<W> {
     type Error = io::Error;
 }
 
-impl embedded_io::Read for StdioLink {
+impl<W> embedded_io::Read for ChannelLink<W> {
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, io::Error> {
         self.fill();
         let n = buf.len().min(self.pending.len());
@@ -155,14 +163,14 @@ impl embedded_io::Read for StdioLink {
     }
 }
 
-impl embedded_io::ReadReady for StdioLink {
+impl<W> embedded_io::ReadReady for ChannelLink<W> {
     fn read_ready(&mut self) -> Result<bool, io::Error> {
         self.fill();
         Ok(!self.pending.is_empty())
     }
 }
 
-impl embedded_io::Write for StdioLink {
+impl<W: io::Write> embedded_io::Write for ChannelLink<W> {
     fn write(&mut self, buf: &[u8]) -> Result<usize, io::Error> {
         self.out.write(buf)
     }
@@ -172,19 +180,91 @@ impl embedded_io::Write for StdioLink {
     }
 }
 
+/// A firmware loop running in a thread; [`stop`](Self::stop) ends it and returns its counters.
+#[derive(Debug)]
+pub struct DeviceHandle {
+    stop: Arc<AtomicBool>,
+    thread: JoinHandle<Counters>,
+}
+
+impl DeviceHandle {
+    /// Stops the loop and returns its final counters (`None` if the thread panicked).
+    pub fn stop(self) -> Option<Counters> {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread.join().ok()
+    }
+}
+
+/// Runs `firmware` in a new thread until [`DeviceHandle::stop`].
+pub(super) fn spawn_firmware<L, M>(
+    firmware: Firmware<L, HostClock, M>,
+    realtime: bool,
+) -> DeviceHandle
+where
+    L: embedded_io::Read + embedded_io::ReadReady + embedded_io::Write + Send + 'static,
+    M: Model + Send + 'static,
+{
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    let thread =
+        thread::spawn(move || run(firmware, realtime, |_: &mut L| flag.load(Ordering::Relaxed)));
+    DeviceHandle { stop, thread }
+}
+
+/// The clock `options` asks for.
+pub(super) fn clock(options: DeviceOptions) -> HostClock {
+    if options.realtime {
+        HostClock::real()
+    } else {
+        HostClock::simulated()
+    }
+}
+
+/// The host's ends of a firmware loop run in this process ([`spawn_local_device`] on pipes,
+/// `spawn_pty_device` on a pseudo-terminal where there is one): frames written to `tx` reach
+/// the loop; the loop's frames are read from `rx`.
+#[derive(Debug)]
+pub struct LocalDevice<T = io::PipeWriter, R = io::PipeReader> {
+    /// Towards the device.
+    pub tx: T,
+    /// From the device.
+    pub rx: R,
+    /// The loop's thread.
+    pub handle: DeviceHandle,
+}
+
+impl super::FrameSink for io::PipeWriter {}
+
+/// Runs the firmware loop for model `M` in a thread of this process, linked to the host by two
+/// pipes: where there are no pseudo-terminals, `genu stream --port pty` and `genu demo`.
+/// Portable (`std::io::pipe`); no serial port involved.
+///
+/// # Errors
+/// [`LinkError::Io`](super::LinkError::Io) when a pipe cannot be made, or the loop
+/// configuration's range error as [`LinkError::Loop`](super::LinkError::Loop).
+pub fn spawn_local_device<M: Model + Send + 'static>(
+    options: DeviceOptions,
+) -> Result<LocalDevice, super::LinkError> {
+    let (device_rx, tx) = io::pipe()?;
+    let (rx, device_tx) = io::pipe()?;
+    let link = ChannelLink::new(device_rx, device_tx);
+    let firmware: Firmware<ChannelLink<io::PipeWriter>, HostClock, M> =
+        Firmware::new(link, clock(options), options.loop_config).map_err(super::LinkError::Loop)?;
+    Ok(LocalDevice {
+        tx,
+        rx,
+        handle: spawn_firmware(firmware, options.realtime),
+    })
+}
+
 /// Runs the firmware loop for model `M` on stdin/stdout until stdin ends (what `genu device`
 /// does, for `genu stream --port stdio:COMMAND`); returns the final counters.
 ///
 /// # Errors
 /// The loop configuration's range error.
 pub fn run_stdio_device<M: Model>(options: DeviceOptions) -> Result<Counters, LoopConfigError> {
-    let clock = if options.realtime {
-        HostClock::real()
-    } else {
-        HostClock::simulated()
-    };
     let firmware: Firmware<StdioLink, HostClock, M> =
-        Firmware::new(StdioLink::new(), clock, options.loop_config)?;
+        Firmware::new(StdioLink::stdio(), clock(options), options.loop_config)?;
     Ok(run(firmware, options.realtime, |link: &mut StdioLink| {
         link.is_closed()
     }))

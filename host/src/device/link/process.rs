@@ -1,6 +1,7 @@
 //! A device that is another process bound to stdin/stdout: `genu stream --port stdio:COMMAND`.
 //!
-//! `COMMAND` runs under `sh -c` with its stdin and stdout piped to the session (its stderr is
+//! `COMMAND` runs under `sh -c` on Unix, elsewhere as the program and arguments its words name
+//! (`command_words`: no shell), with its stdin and stdout piped to the session (its stderr is
 //! left to the terminal, where e.g. the QEMU firmware writes its report). Ending the session
 //! closes its stdin, which ends a host firmware loop (`genu device`); a process that has not
 //! exited after a grace period is killed. On Unix the command runs in a process group of its
@@ -49,8 +50,67 @@ impl Write for ProcessInput {
 
 impl FrameSink for ProcessInput {}
 
+/// `command` as a process to start: `sh -c COMMAND` in a process group of its own (Unix), or
+/// the program and arguments of `command_words` where there is no `sh` (`None`: no words).
+fn shell_command(command: &str) -> Option<Command> {
+    #[cfg(unix)]
+    {
+        let mut sh = Command::new("sh");
+        std::os::unix::process::CommandExt::process_group(&mut sh, 0);
+        sh.arg("-c").arg(command);
+        Some(sh)
+    }
+    #[cfg(not(unix))]
+    {
+        let words = command_words(command);
+        let (program, args) = words.split_first()?;
+        let mut process = Command::new(program);
+        process.args(args);
+        Some(process)
+    }
+}
+
+/// The words of a command line without a shell: split at whitespace, a double-quoted stretch
+/// kept in one word (the quotes removed; `\"` inside it is a quote), as Windows programs
+/// parse their own command lines. No variables, globs, pipes or redirections.
+#[cfg(any(not(unix), test))]
+pub fn command_words(command: &str) -> Vec<String> {
+    let mut words = Vec::new();
+    let mut word = String::new();
+    let mut in_word = false;
+    let mut quoted = false;
+    let mut chars = command.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' => {
+                quoted = !quoted;
+                in_word = true;
+            }
+            '\\' if quoted && chars.peek() == Some(&'"') => {
+                word.push('"');
+                chars.next();
+            }
+            c if c.is_whitespace() && !quoted => {
+                if in_word {
+                    words.push(std::mem::take(&mut word));
+                    in_word = false;
+                }
+            }
+            c => {
+                word.push(c);
+                in_word = true;
+            }
+        }
+    }
+    if in_word {
+        words.push(word);
+    }
+    words
+}
+
 impl DeviceProcess {
-    /// Starts `command` (`sh -c`), returning it with its input and output.
+    /// Starts `command` (`sh -c` on Unix; elsewhere its words, see `command_words`),
+    /// returning it with its input and output.
     ///
     /// # Errors
     /// [`LinkError::Spawn`].
@@ -59,12 +119,10 @@ impl DeviceProcess {
             command: command.to_owned(),
             source,
         };
-        let mut sh = Command::new("sh");
-        #[cfg(unix)]
-        std::os::unix::process::CommandExt::process_group(&mut sh, 0);
-        let mut child = sh
-            .arg("-c")
-            .arg(command)
+        let mut child = shell_command(command)
+            .ok_or_else(|| {
+                spawn_error(io::Error::new(io::ErrorKind::InvalidInput, "empty command"))
+            })?
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -119,5 +177,22 @@ impl DeviceProcess {
                 .stderr(Stdio::null())
                 .status();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::command_words;
+
+    #[test]
+    fn words_split_at_whitespace_and_keep_quoted_stretches() {
+        assert_eq!(
+            command_words(r#"  genu.exe device  --config "C:\My Files\c.bin" "#),
+            ["genu.exe", "device", "--config", r"C:\My Files\c.bin"]
+        );
+        assert_eq!(command_words(r#"a "" b"#), ["a", "", "b"]);
+        assert_eq!(command_words(r#""say \"hi\"" x"#), [r#"say "hi""#, "x"]);
+        assert_eq!(command_words("ab\tcd"), ["ab", "cd"]);
+        assert!(command_words("   ").is_empty());
     }
 }
