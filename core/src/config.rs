@@ -2,7 +2,7 @@
 //! one versioned, CRC-protected record that the host writes and the device validates before use.
 //!
 //! # Layout
-//! [`DeviceConfig::<K>::ENCODED_LEN`](DeviceConfig::ENCODED_LEN) = `263 + 128 K` bytes (1543 for
+//! [`DeviceConfig::<K>::ENCODED_LEN`](DeviceConfig::ENCODED_LEN) = `439 + 128 K` bytes (1719 for
 //! the default 10 groups), little-endian, `f32` as IEEE-754 bits:
 //!
 //! | offset | size | content |
@@ -13,14 +13,18 @@
 //! | 8 | 2 | `config_version` `u16` (the value reported in `Message::Version`) |
 //! | 10 | 201 | trajectory record ([`crate::contact`]'s byte encoding, its own version byte first) |
 //! | 211 | 4 + 4 + 4 | model: `body_weight_n`, `contact_weight`, `activation_max` |
-//! | 223 | 128 K | per group: `f_max_n`, direction x `c0..c3`, y, z, tibial point x `c0..c3`, y, z, prior `c0..c6` (32 `f32`) |
-//! | 223 + 128 K | 28 | limits: `flexion_min_rad`, `flexion_max_rad`, `force_max_n`, `moment_max_nm`, `jump_flexion_rad`, `jump_force_n`, `jump_moment_nm` (`f32`) |
-//! | 251 + 128 K | 2 + 2 | `max_iterations`, `warm_max_iterations` (`u16`) |
-//! | 255 + 128 K | 4 | `staleness_us` (`u32`) |
-//! | 259 + 128 K | 4 | CRC-32 ([`crate::wire::CRC`], CRC-32/ISO-HDLC) of bytes `0 .. 259 + 128 K` |
+//! | 223 | 24 + 24 | model: `load_min[0..6]`, `load_max[0..6]` (`f32`, the calibration range) |
+//! | 271 | 128 K | per group: `f_max_n`, direction x `c0..c3`, y, z, tibial point x `c0..c3`, y, z, prior `c0..c6` (32 `f32`) |
+//! | 271 + 128 K | 28 | limits: `flexion_min_rad`, `flexion_max_rad`, `force_max_n`, `moment_max_nm`, `jump_flexion_rad`, `jump_force_n`, `jump_moment_nm` (`f32`) |
+//! | 299 + 128 K | 2 + 2 | `max_iterations`, `warm_max_iterations` (`u16`) |
+//! | 303 + 128 K | 4 | `staleness_us` (`u32`) |
+//! | 307 + 128 K | 128 | calibration trials ([`CalibrationTrials`]: UTF-8, names separated by `;`, NUL-padded) |
+//! | 435 + 128 K | 4 | CRC-32 ([`crate::wire::CRC`], CRC-32/ISO-HDLC) of bytes `0 .. 435 + 128 K` |
 //!
 //! Version 2 added `activation_max` and the group-force prior ([`crate::reduced`]'s objective);
-//! a version-2 record with a zero prior and `activation_max = 1` is the version-1 model.
+//! version 3 the calibration range of the prior's load features and the names of the
+//! calibration trials. Older versions are refused ([`ConfigError::UnsupportedVersion`]): a
+//! version-2 record has no calibration range, so its prior would extrapolate unclamped.
 //!
 //! # Decoding
 //! [`DeviceConfig::from_bytes`] checks, in order and each with its own [`ConfigError`]: the
@@ -32,12 +36,15 @@ use core::fmt;
 
 use crate::contact::{self, BytesError, ContactError, Cubic, PointPath, Trajectory};
 use crate::qp::Settings;
-use crate::reduced::{ModelError, MuscleGroup, PRIOR_TERMS, ReducedModel};
+use crate::reduced::{
+    LOAD_FEATURES, ModelError, MuscleGroup, PRIOR_TERMS, ReducedModel, UNCALIBRATED_MAX,
+    UNCALIBRATED_MIN,
+};
 use crate::wire::CRC;
 
 /// Version of the layout above, written by [`DeviceConfig::to_bytes`] and the only one
 /// [`DeviceConfig::from_bytes`] reads.
-pub const CONFIG_FORMAT_VERSION: u16 = 2;
+pub const CONFIG_FORMAT_VERSION: u16 = 3;
 
 /// The first four bytes of every configuration.
 pub const MAGIC: [u8; 4] = *b"GENU";
@@ -49,9 +56,73 @@ const GROUP_LEN: usize = 4 * (25 + PRIOR_TERMS);
 /// Bytes of the limits.
 const LIMITS_LEN: usize = 7 * 4 + 2 * 2 + 4;
 
+/// Bytes of the calibration range (`load_min`, `load_max`).
+const RANGE_LEN: usize = 2 * 4 * LOAD_FEATURES;
+
+/// Bytes of [`CalibrationTrials`].
+pub const CALIBRATION_TRIALS_LEN: usize = 128;
+
 /// Encoded length of a configuration with `groups` muscle groups.
 pub const fn encoded_len(groups: usize) -> usize {
-    HEADER_LEN + contact::ENCODED_LEN + 12 + GROUP_LEN * groups + LIMITS_LEN + 4
+    HEADER_LEN
+        + contact::ENCODED_LEN
+        + 12
+        + RANGE_LEN
+        + GROUP_LEN * groups
+        + LIMITS_LEN
+        + CALIBRATION_TRIALS_LEN
+        + 4
+}
+
+/// The names of the trials a configuration was calibrated on (file names, as the host gave
+/// them): UTF-8, separated by `;`, padded with NUL bytes to [`CALIBRATION_TRIALS_LEN`]. The
+/// device does not use them; they travel with the record so that a configuration says what it
+/// was fitted to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CalibrationTrials(pub [u8; CALIBRATION_TRIALS_LEN]);
+
+impl CalibrationTrials {
+    /// No calibration trials (all NUL).
+    pub const NONE: Self = Self([0; CALIBRATION_TRIALS_LEN]);
+
+    /// The names `names` joined by `;`; `None` if they do not fit or a name is empty or holds
+    /// `;` or NUL.
+    pub fn from_names<'a>(names: impl IntoIterator<Item = &'a str>) -> Option<Self> {
+        let mut out = [0u8; CALIBRATION_TRIALS_LEN];
+        let mut pos = 0usize;
+        for (i, name) in names.into_iter().enumerate() {
+            if name.is_empty() || name.bytes().any(|b| b == b';' || b == 0) {
+                return None;
+            }
+            if i > 0 {
+                *out.get_mut(pos)? = b';';
+                pos += 1;
+            }
+            out.get_mut(pos..pos + name.len())?
+                .copy_from_slice(name.as_bytes());
+            pos += name.len();
+        }
+        Some(Self(out))
+    }
+
+    /// The text before the padding; `None` if it is not UTF-8 or a NUL is followed by
+    /// anything but NULs.
+    pub fn as_str(&self) -> Option<&str> {
+        let end = self.0.iter().position(|&b| b == 0).unwrap_or(self.0.len());
+        let (text, pad) = self.0.split_at(end);
+        if pad.iter().any(|&b| b != 0) {
+            return None;
+        }
+        core::str::from_utf8(text).ok()
+    }
+
+    /// The names, in order (none for [`NONE`](Self::NONE) or an invalid field).
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.as_str()
+            .unwrap_or("")
+            .split(';')
+            .filter(|n| !n.is_empty())
+    }
 }
 
 /// Per-sample validation limits and solver caps of the estimator.
@@ -231,6 +302,8 @@ pub enum ConfigError {
     Model(ModelError),
     /// The limits failed [`Limits::validate`].
     Limits(LimitsError),
+    /// The calibration-trials field is not NUL-padded UTF-8.
+    CalibrationTrials,
 }
 
 impl fmt::Display for ConfigError {
@@ -245,7 +318,7 @@ impl fmt::Display for ConfigError {
             Self::BadMagic => f.write_str("device config does not start with \"GENU\""),
             Self::UnsupportedVersion { found, supported } => write!(
                 f,
-                "device config format version {found} is not supported (this build reads {supported})"
+                "device config format version {found} is not supported (this build reads {supported}; make a new one with `genu reduce`)"
             ),
             Self::GroupCount { found, expected } => write!(
                 f,
@@ -259,6 +332,9 @@ impl fmt::Display for ConfigError {
             Self::Trajectory(e) => write!(f, "device config trajectory: {e}"),
             Self::Model(e) => write!(f, "device config: {e}"),
             Self::Limits(e) => write!(f, "device config limits: {e}"),
+            Self::CalibrationTrials => {
+                f.write_str("device config: the calibration trials are not NUL-padded UTF-8")
+            }
         }
     }
 }
@@ -279,6 +355,8 @@ pub struct DeviceConfig<const K: usize> {
     pub model: ReducedModel<K>,
     /// Validation limits and solver caps.
     pub limits: Limits,
+    /// The trials the model was calibrated on.
+    pub calibration: CalibrationTrials,
 }
 
 /// Little-endian writer over a slice known to be long enough.
@@ -352,13 +430,14 @@ const fn group_count<const K: usize>() -> u16 {
 }
 
 impl<const K: usize> DeviceConfig<K> {
-    /// Bytes of the encoded configuration (`263 + 128 K`).
+    /// Bytes of the encoded configuration (`439 + 128 K`).
     pub const ENCODED_LEN: usize = {
         assert!(K >= 1 && K <= 64, "1 to 64 muscle groups");
         encoded_len(K)
     };
 
-    /// Checks the trajectory, the model against it, and the limits, in that order.
+    /// Checks the trajectory, the model against it, the limits and the calibration trials, in
+    /// that order.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.trajectory
             .validate()
@@ -366,7 +445,11 @@ impl<const K: usize> DeviceConfig<K> {
         self.model
             .validate(&self.trajectory)
             .map_err(ConfigError::Model)?;
-        self.limits.validate().map_err(ConfigError::Limits)
+        self.limits.validate().map_err(ConfigError::Limits)?;
+        match self.calibration.as_str() {
+            Some(_) => Ok(()),
+            None => Err(ConfigError::CalibrationTrials),
+        }
     }
 
     /// Writes the record at the start of `out` and returns its length ([`Self::ENCODED_LEN`]);
@@ -393,6 +476,9 @@ impl<const K: usize> DeviceConfig<K> {
         w.f32(self.model.body_weight_n);
         w.f32(self.model.contact_weight);
         w.f32(self.model.activation_max);
+        for v in self.model.load_min.iter().chain(&self.model.load_max) {
+            w.f32(*v);
+        }
         for g in &self.model.groups {
             w.f32(g.f_max_n);
             w.path(&g.direction);
@@ -416,6 +502,7 @@ impl<const K: usize> DeviceConfig<K> {
         w.u16(l.max_iterations);
         w.u16(l.warm_max_iterations);
         w.u32(l.staleness_us);
+        w.bytes(&self.calibration.0);
         let body = len - 4;
         let crc = CRC.checksum(w.out.get(..body).unwrap_or(&[]));
         w.u32(crc);
@@ -444,8 +531,11 @@ impl<const K: usize> DeviceConfig<K> {
                 body_weight_n: 0.0,
                 contact_weight: 0.0,
                 activation_max: 1.0,
+                load_min: UNCALIBRATED_MIN,
+                load_max: UNCALIBRATED_MAX,
             },
             limits: Limits::default(),
+            calibration: CalibrationTrials::NONE,
         }
     }
 
@@ -507,6 +597,12 @@ impl<const K: usize> DeviceConfig<K> {
         model.body_weight_n = r.f32();
         model.contact_weight = r.f32();
         model.activation_max = r.f32();
+        for v in model.load_min.iter_mut() {
+            *v = r.f32();
+        }
+        for v in model.load_max.iter_mut() {
+            *v = r.f32();
+        }
         for g in &mut model.groups {
             g.f_max_n = r.f32();
             g.direction = r.path();
@@ -531,6 +627,7 @@ impl<const K: usize> DeviceConfig<K> {
             warm_max_iterations: r.u16(),
             staleness_us: r.u32(),
         };
+        out.calibration = CalibrationTrials(r.take());
         out.validate()
     }
 }

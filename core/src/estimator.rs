@@ -41,7 +41,7 @@
 //! - Time on the host against clarabel and the active-set solver: `host/benches/estimator.rs`.
 //!
 //! # Size
-//! `size_of::<DefaultEstimator>()` = **2016 bytes** on every target (checked at compile time
+//! `size_of::<DefaultEstimator>()` = **2064 bytes** on every target (checked at compile time
 //! by [`DEFAULT_ESTIMATOR_BYTES`]), the kept QP (≈ 0.3 kB) among them; the solver holds only
 //! its settings. A step puts the solver's two dual points and its line-search arrays (≈ 0.6
 //! kB) on the stack.
@@ -112,6 +112,9 @@ pub struct Estimate<const K: usize> {
     pub flexion_clamped: bool,
     /// The forces are the last good estimate's, not this sample's (any status but `Solved`).
     pub held: bool,
+    /// A load feature of the sample was outside the calibration range of the model's prior
+    /// and was clamped to it ([`ReducedModel::calibrated_features`]); false when rejected.
+    pub out_of_calibration: bool,
 }
 
 impl<const K: usize> Estimate<K> {
@@ -127,6 +130,7 @@ impl<const K: usize> Estimate<K> {
             start: Start::Cold,
             flexion_clamped: false,
             held: true,
+            out_of_calibration: false,
         }
     }
 
@@ -159,8 +163,9 @@ impl<const K: usize> Estimate<K> {
     }
 
     /// The wire flags the estimator knows about ([`estimate_flags`]): `FLEXION_CLAMPED`,
-    /// `COLD_START` (set when a solve ran and did not finish from the warm start) and
-    /// `BUDGET_EXCEEDED` (the solve stopped at its iteration cap; it resumes next sample). `STALE` and
+    /// `COLD_START` (set when a solve ran and did not finish from the warm start),
+    /// `BUDGET_EXCEEDED` (the solve stopped at its iteration cap; it resumes next sample) and
+    /// `OUT_OF_CALIBRATION` (the sample's load left the calibration range). `STALE` and
     /// `DEADLINE_MISSED` belong to the firmware loop, which ORs them in.
     pub fn flags(&self) -> u8 {
         let mut flags = 0;
@@ -172,6 +177,9 @@ impl<const K: usize> Estimate<K> {
         }
         if self.status == EstimateStatus::Qp(Status::MaxIterations) {
             flags |= estimate_flags::BUDGET_EXCEEDED;
+        }
+        if self.out_of_calibration {
+            flags |= estimate_flags::OUT_OF_CALIBRATION;
         }
         flags
     }
@@ -311,11 +319,11 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
             return self.held(EstimateStatus::Rejected(rejection), 0, Start::Cold, false);
         }
         let (theta, clamped) = self.trajectory.clamp_flexion(sample.flexion_rad);
-        if self.prepare(theta, sample).is_err() {
+        let Ok(outside) = self.prepare(theta, sample) else {
             self.warm = None;
             let status = EstimateStatus::Qp(Status::NumericalError);
             return self.held(status, 0, Start::Cold, clamped);
-        }
+        };
         let warm = match &self.warm {
             Some((y, previous)) if !self.jumped(previous, sample) => Some(y),
             _ => None,
@@ -328,16 +336,22 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
             Status::MaxIterations => {
                 self.warm = Some((solution.y, *sample));
                 let s = EstimateStatus::Qp(Status::MaxIterations);
-                return self.held(s, iterations, solution.start, clamped);
+                return Estimate {
+                    out_of_calibration: outside,
+                    ..self.held(s, iterations, solution.start, clamped)
+                };
             }
             status => {
                 self.warm = None;
-                return self.held(
-                    EstimateStatus::Qp(status),
-                    iterations,
-                    solution.start,
-                    clamped,
-                );
+                return Estimate {
+                    out_of_calibration: outside,
+                    ..self.held(
+                        EstimateStatus::Qp(status),
+                        iterations,
+                        solution.start,
+                        clamped,
+                    )
+                };
             }
         }
         self.warm = Some((solution.y, *sample));
@@ -352,6 +366,7 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
             start: solution.start,
             flexion_clamped: clamped,
             held: false,
+            out_of_calibration: outside,
         };
         self.last_good = estimate;
         estimate
@@ -359,8 +374,9 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
 
     /// Writes `sample`'s QP into `self.qp` at the clamped flexion `theta`: the rows only when
     /// `theta` differs from the one they were built at (bit for bit: kept rows are the ones a
-    /// rebuild would give), the load terms always.
-    fn prepare(&mut self, theta: f32, sample: &Sample) -> Result<(), ModelError> {
+    /// rebuild would give), the load terms always. Returns whether the sample's load left the
+    /// calibration range.
+    fn prepare(&mut self, theta: f32, sample: &Sample) -> Result<bool, ModelError> {
         if theta.to_bits() != self.rows_flexion_rad.to_bits() {
             // Invalid until written whole.
             self.rows_flexion_rad = f32::NAN;
@@ -388,6 +404,7 @@ impl<const K: usize, const N: usize> Estimator<K, N> {
             start,
             flexion_clamped,
             held: true,
+            out_of_calibration: false,
             ..self.last_good
         }
     }
@@ -447,7 +464,7 @@ impl DefaultEstimator {
 pub const DEFAULT_ESTIMATOR_BYTES: usize = core::mem::size_of::<DefaultEstimator>();
 
 const _: () = assert!(
-    DEFAULT_ESTIMATOR_BYTES == 2016,
+    DEFAULT_ESTIMATOR_BYTES == 2064,
     "DefaultEstimator changed size: update the docs"
 );
 

@@ -62,6 +62,17 @@
 //! model's** group forces (`genu reduce`; never to measured forces). The clamp keeps a prior
 //! extrapolated beyond its fitted inputs within the group's bounds.
 //!
+//! ## Out of the calibrated range
+//! The prior is a fit over the calibration set's samples; beyond them a linear map has no
+//! support and extrapolates without limit. So each load feature is **clamped to the range it
+//! took over the calibration set** ([`ReducedModel::load_min`], [`ReducedModel::load_max`])
+//! before the prior is evaluated ([`ReducedModel::calibrated_features`]), and the estimate says
+//! when a sample left that range (wire flag `OUT_OF_CALIBRATION`). Only the prior is clamped:
+//! the balance equations see the sample's own load, so the estimate still balances the knee,
+//! with a prior no larger than the calibration set's; the contacts stay within
+//! `Σ_j a_max f_max,j + |F_y|` in axial sum. A model without a calibration set has the range
+//! ±[`LOAD_FEATURE_LIMIT`], which no accepted sample leaves.
+//!
 //! The upper bound of each group is `a_max f_max,j` ([`ReducedModel::activation_max`]): 1 is
 //! the classic `f ≤ f_max`; a model fitted to a static optimisation without upper bounds (the
 //! full model's default) needs more, or it cannot carry the force the full model gives a group
@@ -126,6 +137,22 @@ pub const PRIOR_TERMS: usize = 7;
 /// broken (gait2392 groups pool at most 4.5 kN, features are O(1)).
 pub const PRIOR_COEFFICIENT_LIMIT_N: f32 = 1e6;
 
+/// Number of load features of [`prior_features`] (all but the constant): the ones clamped to
+/// the calibration range ([`ReducedModel::load_min`], [`ReducedModel::load_max`]).
+pub const LOAD_FEATURES: usize = PRIOR_TERMS - 1;
+
+/// Largest accepted `|bound|` of the calibration range (BW, BW·m), and the range of a model
+/// that was not calibrated ([`UNCALIBRATED_MIN`], [`UNCALIBRATED_MAX`]): no accepted sample
+/// reaches it (a force of 1e5 N, [`crate::config::Limits`]' largest, on the lightest body
+/// weight, 100 N, is 1000 BW).
+pub const LOAD_FEATURE_LIMIT: f32 = 1000.0;
+
+/// Lower calibration bounds of a model without a calibration set.
+pub const UNCALIBRATED_MIN: [f32; LOAD_FEATURES] = [-LOAD_FEATURE_LIMIT; LOAD_FEATURES];
+
+/// Upper calibration bounds of a model without a calibration set.
+pub const UNCALIBRATED_MAX: [f32; LOAD_FEATURES] = [LOAD_FEATURE_LIMIT; LOAD_FEATURES];
+
 /// Accepted range of [`ReducedModel::activation_max`].
 pub const ACTIVATION_MAX_RANGE: (f32, f32) = (1.0, 100.0);
 
@@ -172,6 +199,13 @@ pub struct ReducedModel<const K: usize> {
     pub contact_weight: f32,
     /// Upper bound of every group's activation `f_j / f_max,j` (1: `f ≤ f_max`; module docs).
     pub activation_max: f32,
+    /// Lowest value of each load feature (`prior_features[1..]`: `F/W` in BW, `M/W` in BW·m)
+    /// over the calibration set; [`UNCALIBRATED_MIN`] without one (module docs, *Out of the
+    /// calibrated range*).
+    pub load_min: [f32; LOAD_FEATURES],
+    /// Highest value of each load feature over the calibration set; [`UNCALIBRATED_MAX`]
+    /// without one.
+    pub load_max: [f32; LOAD_FEATURES],
 }
 
 /// The prior's features of a sample: `[1, F_x/W, F_y/W, F_z/W, M_x/W, M_y/W, M_z/W]` (BW,
@@ -196,6 +230,12 @@ pub enum ModelError {
     ContactWeight,
     /// Activation bound NaN or outside [`ACTIVATION_MAX_RANGE`].
     ActivationMax,
+    /// A calibration bound is NaN, beyond ±[`LOAD_FEATURE_LIMIT`], or a lower bound exceeds
+    /// its upper one.
+    CalibrationRange {
+        /// Load feature index (0–5: `F_x/W` … `M_z/W`).
+        feature: u8,
+    },
     /// A prior coefficient of a group is NaN, infinite or beyond
     /// ±[`PRIOR_COEFFICIENT_LIMIT_N`].
     Prior {
@@ -238,6 +278,10 @@ impl fmt::Display for ModelError {
             Self::BodyWeight => f.write_str("reduced model: body weight outside 100–5000 N"),
             Self::ContactWeight => f.write_str("reduced model: contact weight outside 1e-6..1"),
             Self::ActivationMax => f.write_str("reduced model: activation bound outside 1..100"),
+            Self::CalibrationRange { feature } => write!(
+                f,
+                "reduced model: calibration range of load feature {feature} is NaN, beyond ±1000, or empty"
+            ),
             Self::Prior { group } => write!(
                 f,
                 "reduced model: group {group} has a prior coefficient that is NaN, infinite or beyond ±1e6 N"
@@ -410,17 +454,19 @@ impl<const K: usize> ReducedModel<K> {
         Ok(scales)
     }
 
-    /// The part of the QP that depends on the sample's load: the prior in `f` and the balance
-    /// right-hand sides `b` (the load over `W`, times the row scales of
-    /// [`write_rows`](Self::write_rows)). [`ModelError::DegenerateRow`] for a NaN/∞ load.
+    /// The part of the QP that depends on the sample's load: the prior in `f` (of the
+    /// [`calibrated_features`](Self::calibrated_features)) and the balance right-hand sides `b`
+    /// (the load over `W`, unclamped, times the row scales of [`write_rows`](Self::write_rows)).
+    /// Returns whether the sample left the calibrated range. [`ModelError::DegenerateRow`] for
+    /// a NaN/∞ load.
     pub fn write_load<const N: usize>(
         &self,
         p: &mut DiagonalProblem<f32, N, ROWS>,
         row_scale: &[f32; ROWS],
         sample: &Sample,
-    ) -> Result<(), ModelError> {
+    ) -> Result<bool, ModelError> {
         let inv_w = 1.0 / self.body_weight_n;
-        let features = prior_features(sample, self.body_weight_n);
+        let (features, outside) = self.calibrated_features(sample);
         for (slot, group) in p.f.iter_mut().zip(&self.groups) {
             // `0 − a`, not `−a`: no prior gives +0, bit for bit the format-1 problem.
             *slot = 0.0 - self.prior_activation(group, &features);
@@ -436,7 +482,31 @@ impl<const K: usize> ReducedModel<K> {
             }
             *b = raw * s;
         }
-        Ok(())
+        Ok(outside)
+    }
+
+    /// The prior's features of `sample` ([`prior_features`]) with each load feature clamped to
+    /// the calibration range [`load_min`](Self::load_min)..=[`load_max`](Self::load_max), and
+    /// whether any was outside it (NaN counts as outside and becomes the lower bound).
+    pub fn calibrated_features(&self, sample: &Sample) -> ([f32; PRIOR_TERMS], bool) {
+        let mut features = prior_features(sample, self.body_weight_n);
+        let mut outside = false;
+        for ((x, &lo), &hi) in features
+            .iter_mut()
+            .skip(1)
+            .zip(&self.load_min)
+            .zip(&self.load_max)
+        {
+            // Comparisons rather than `clamp` (a library call on the Cortex-M4F, and it keeps NaN).
+            if *x > hi {
+                *x = hi;
+                outside = true;
+            } else if !(*x >= lo) {
+                *x = lo;
+                outside = true;
+            }
+        }
+        (features, outside)
     }
 
     /// The prior activation `f̂_j / f_max,j` of `group` for `features` ([`prior_features`]),
@@ -485,6 +555,13 @@ impl<const K: usize> ReducedModel<K> {
         let (lo_a, hi_a) = ACTIVATION_MAX_RANGE;
         if !(self.activation_max >= lo_a && self.activation_max <= hi_a) {
             return Err(ModelError::ActivationMax);
+        }
+        for (k, (&lo, &hi)) in self.load_min.iter().zip(&self.load_max).enumerate() {
+            let limit = LOAD_FEATURE_LIMIT;
+            if !(lo >= -limit && hi <= limit && lo <= hi) {
+                #[allow(clippy::cast_possible_truncation)] // k < LOAD_FEATURES = 6
+                return Err(ModelError::CalibrationRange { feature: k as u8 });
+            }
         }
         let (lo, hi) = (trajectory.flexion_min_rad, trajectory.flexion_max_rad);
         for (j, g) in self.groups.iter().enumerate() {

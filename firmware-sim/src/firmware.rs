@@ -18,8 +18,8 @@ pub const QUEUE_LEN: usize = 8;
 
 /// The largest configuration the device accepts, in bytes (two buffers of this size are kept:
 /// the active configuration and the upload in progress). The default estimator's record is
-/// 1543 bytes (`genu_core::config::encoded_len(10)`).
-pub const CONFIG_CAPACITY: usize = 1544;
+/// 1719 bytes (`genu_core::config::encoded_len(10)`).
+pub const CONFIG_CAPACITY: usize = 1720;
 
 /// Bytes read from the link per [`Firmware::poll`] at most, so that a flooding link cannot
 /// starve the tick: four of the longest frames.

@@ -1,6 +1,7 @@
 //! The device, the fourth wing: from the full model to what the orthosis controller runs, and
 //! the tools that talk to it. [`reduce`] fits the reduced knee model (muscle groups, lines of
-//! action, the group-force prior) from the musculoskeletal model on a subject; [`config`]
+//! action, the group-force prior) from the musculoskeletal model on a subject; [`calibrate`]
+//! fits it on a set of trials and judges it leaving one trial out; [`config`]
 //! reads and writes the device configuration (genu-core's binary record, or its TOML view);
 //! [`stream`] reads and writes sample streams (flexion and knee load per sample, from the
 //! inverse dynamics or a recording); [`qp_reference`] solves the device's QP with clarabel and
@@ -10,6 +11,7 @@
 //! device is genu-core's: a `DeviceConfig`, `Sample`s in, `EstimateReport`s back.
 
 pub mod bench_qp;
+pub mod calibrate;
 pub mod config;
 #[cfg(feature = "serial")]
 pub mod demo;

@@ -26,8 +26,8 @@
 //! others only: even frames → odd frames (interpolation), and first + third quarters → second +
 //! fourth (extrapolation to phases not seen).
 //!
-//! It also checks that the committed `fixtures/jw-og3-device-config.bin` is what `genu reduce`
-//! makes today (variant E's fit). Skipped without the data.
+//! That the committed `fixtures/jw-og3-device-config.bin` is what `genu reduce` makes today
+//! (calibrated on several trials) is checked in `calibration_jw.rs`. Skipped without the data.
 #![cfg(test)]
 
 use genu_core::contact::LCP;
@@ -310,14 +310,6 @@ fn reduced_against_full_and_implant_on_jw_og3() {
         ),
         ("E force pooling, load prior (in-sample)", series_e),
     ];
-    let config_e = fit_e.config::<DEFAULT_GROUPS>(&LCP, bw_device).unwrap();
-    let committed = genu_host::device::config::read::<DEFAULT_GROUPS>(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../fixtures/jw-og3-device-config.bin"),
-    )
-    .unwrap();
-    let committed_matches = config_e == committed;
-    eprintln!("committed config is genu reduce's (force pooling, load prior): {committed_matches}");
     let mut results = Vec::new();
     for (name, series) in &variants {
         let (m, l, n) = rmse_vs_full(series, &full);
@@ -376,9 +368,5 @@ fn reduced_against_full_and_implant_on_jw_og3() {
     assert!(
         even_odd.0 <= 0.15 && even_odd.1 <= 0.15,
         "even/odd {even_odd:?}"
-    );
-    assert!(
-        committed_matches,
-        "regenerate the fixture (fixtures/README.md)"
     );
 }

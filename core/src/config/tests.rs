@@ -23,14 +23,18 @@ fn reseal(bytes: &mut [u8; LEN]) {
 
 #[test]
 fn layout_matches_the_documented_table() {
-    assert_eq!(LEN, 1543);
-    assert_eq!(encoded_len(1), 391);
+    assert_eq!(LEN, 1719);
+    assert_eq!(encoded_len(1), 567);
     let mut config = stand_in::config(700.0);
     config.config_version = 0x1234;
+    config.model.load_min[0] = -0.25;
+    config.model.load_max[5] = 0.125;
+    config.calibration = CalibrationTrials::from_names(["a.c3d", "b.c3d"]).unwrap();
     let mut out = [0xAAu8; LEN + 2];
     assert_eq!(config.to_bytes(&mut out), Ok(LEN));
     assert_eq!(out[..4], *b"GENU");
     assert_eq!(out[4..6], CONFIG_FORMAT_VERSION.to_le_bytes());
+    assert_eq!(out[4..6], 3u16.to_le_bytes());
     assert_eq!(out[6..8], 10u16.to_le_bytes());
     assert_eq!(out[8..10], [0x34, 0x12]);
     // The trajectory record, version byte first.
@@ -40,18 +44,64 @@ fn layout_matches_the_documented_table() {
     assert_eq!(out[10..211], record);
     assert_eq!(out[211..215], 700.0f32.to_le_bytes());
     assert_eq!(out[219..223], 1.0f32.to_le_bytes());
-    // Group 1 (rectus femoris) starts at 223 + 128 with its strength, its prior 25 floats on.
-    assert_eq!(out[351..355], 1169.0f32.to_le_bytes());
+    // The calibration range: load_min at 223, load_max at 247.
+    assert_eq!(out[223..227], (-0.25f32).to_le_bytes());
+    assert_eq!(out[227..231], (-1000.0f32).to_le_bytes());
+    assert_eq!(out[247 + 20..271], 0.125f32.to_le_bytes());
+    // Group 1 (rectus femoris) starts at 271 + 128 with its strength, its prior 25 floats on.
+    assert_eq!(out[399..403], 1169.0f32.to_le_bytes());
     config.model.groups[1].prior_n[6] = -12.5;
     config.to_bytes(&mut out).unwrap();
-    assert_eq!(out[351 + 100 + 24..351 + 128], (-12.5f32).to_le_bytes());
-    // Limits at 223 + 1280: flexion_min_rad first, then at +28 the iteration caps.
-    assert_eq!(out[1503..1507], config.limits.flexion_min_rad.to_le_bytes());
-    assert_eq!(out[1531..1533], 100u16.to_le_bytes());
-    assert_eq!(out[1535..1539], 10_000u32.to_le_bytes());
-    let crc = CRC.checksum(&out[..1539]);
-    assert_eq!(out[1539..1543], crc.to_le_bytes());
+    assert_eq!(out[399 + 100 + 24..399 + 128], (-12.5f32).to_le_bytes());
+    // Limits at 271 + 1280: flexion_min_rad first, then at +28 the iteration caps.
+    assert_eq!(out[1551..1555], config.limits.flexion_min_rad.to_le_bytes());
+    assert_eq!(out[1579..1581], 100u16.to_le_bytes());
+    assert_eq!(out[1583..1587], 10_000u32.to_le_bytes());
+    // The calibration trials, NUL-padded.
+    assert_eq!(out[1587..1598], *b"a.c3d;b.c3d");
+    assert!(out[1598..1715].iter().all(|&b| b == 0));
+    let crc = CRC.checksum(&out[..1715]);
+    assert_eq!(out[1715..1719], crc.to_le_bytes());
     assert_eq!(out[LEN..], [0xAA; 2]);
+    let back = Config::from_bytes(&out[..LEN]).unwrap();
+    assert_eq!(
+        back.calibration.names().collect::<Vec<_>>(),
+        ["a.c3d", "b.c3d"]
+    );
+}
+
+/// Trial names: joined by `;`, refused when they do not fit or hold the separator; a field
+/// that is not NUL-padded UTF-8 is refused by the decoder.
+#[test]
+fn calibration_trials_are_checked() {
+    assert_eq!(CalibrationTrials::NONE.names().count(), 0);
+    assert!(CalibrationTrials::from_names(["a;b"]).is_none());
+    assert!(CalibrationTrials::from_names([""]).is_none());
+    let long = "x".repeat(CALIBRATION_TRIALS_LEN + 1);
+    assert!(CalibrationTrials::from_names([long.as_str()]).is_none());
+    let exact = "x".repeat(CALIBRATION_TRIALS_LEN);
+    assert!(CalibrationTrials::from_names([exact.as_str()]).is_some());
+    let mut config = stand_in::config(700.0);
+    config.calibration.0[5] = b'a';
+    assert_eq!(config.validate(), Err(ConfigError::CalibrationTrials));
+    config.calibration.0[0] = 0xFF;
+    assert_eq!(config.validate(), Err(ConfigError::CalibrationTrials));
+    let mut config = stand_in::config(700.0);
+    config.model.load_min[2] = 1.0;
+    config.model.load_max[2] = 0.5;
+    assert_eq!(
+        config.validate(),
+        Err(ConfigError::Model(ModelError::CalibrationRange {
+            feature: 2
+        }))
+    );
+    config.model.load_min[2] = f32::NAN;
+    assert_eq!(
+        config.validate(),
+        Err(ConfigError::Model(ModelError::CalibrationRange {
+            feature: 2
+        }))
+    );
 }
 
 #[test]
@@ -87,15 +137,18 @@ fn framing_faults_are_distinct() {
     bad[0] = b'X';
     assert_eq!(Config::from_bytes(&bad), Err(ConfigError::BadMagic));
     let mut bad = good;
-    // A format-1 record (no prior) is refused, not misread.
-    bad[4] = 1;
-    assert_eq!(
-        Config::from_bytes(&bad),
-        Err(ConfigError::UnsupportedVersion {
-            found: 1,
-            supported: 2
-        })
-    );
+    // Format-1 (no prior) and format-2 (no calibration range) records are refused, not
+    // misread.
+    for old in [1, 2] {
+        bad[4] = old;
+        assert_eq!(
+            Config::from_bytes(&bad),
+            Err(ConfigError::UnsupportedVersion {
+                found: u16::from(old),
+                supported: 3
+            })
+        );
+    }
     let mut bad = good;
     bad[6] = 9;
     assert_eq!(
@@ -211,7 +264,8 @@ proptest! {
         match Config::from_bytes(&bytes) {
             Ok(config) => prop_assert_eq!(encode(&config), bytes),
             Err(ConfigError::TrajectoryRecord(_) | ConfigError::Trajectory(_)
-                | ConfigError::Model(_) | ConfigError::Limits(_)) => {}
+                | ConfigError::Model(_) | ConfigError::Limits(_)
+                | ConfigError::CalibrationTrials) => {}
             Err(e) => prop_assert!(false, "framing error {e} after a reseal"),
         }
     }

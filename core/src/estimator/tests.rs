@@ -386,3 +386,87 @@ fn a_capped_solve_holds_flags_and_resumes_next_tick() {
     );
     assert_eq!(bits(&last), bits(&full));
 }
+
+/// A sample far outside the calibration set (issue 16): a model with a strong prior on the
+/// axial force and the adduction moment, calibrated on gait-like loads (−3..−0.5 BW axial,
+/// −0.1..0.02 BW·m adduction), gets a stair-fall-like sample of −12 BW and −0.5 BW·m. The
+/// estimate is flagged `OUT_OF_CALIBRATION`, its prior is the one of the sample clamped to the
+/// range (the QP's linear term equals that of the clamped sample, bit for bit), it still solves
+/// and balances the knee, and every force stays within its physical bounds: groups in
+/// `[0, a_max f_max]`, contacts ≥ 0 and, in axial sum, at most the pull of every group at its
+/// bound plus the axial load. A sample inside the range is not flagged.
+#[test]
+fn a_sample_outside_the_calibration_set_is_flagged_and_bounded() {
+    let mut config = stand_in::config(BODY_WEIGHT_N);
+    let m = &mut config.model;
+    m.activation_max = 3.0;
+    m.load_min = [-0.2, -3.0, -0.2, -0.1, -0.02, -0.05];
+    m.load_max = [0.2, -0.5, 0.2, 0.02, 0.02, 0.15];
+    // Vasti, TFL and the gastrocnemii driven by the axial load and the adduction moment.
+    for (j, c_fy, c_mx) in [(0, -400.0, 0.0), (8, -80.0, -2000.0), (6, -300.0, 500.0)] {
+        m.groups[j].prior_n[0] = 50.0;
+        m.groups[j].prior_n[2] = c_fy;
+        m.groups[j].prior_n[4] = c_mx;
+    }
+    let w = BODY_WEIGHT_N;
+    let inside = Sample {
+        flexion_rad: 0.3,
+        force_n: [0.05 * w, -2.0 * w, 0.02 * w],
+        moment_nm: [-0.05 * w, 0.01 * w, 0.05 * w],
+    };
+    let far = Sample {
+        force_n: [0.6 * w, -12.0 * w, -0.5 * w],
+        moment_nm: [-0.5 * w, 0.1 * w, 0.4 * w],
+        ..inside
+    };
+    let mut est = DefaultEstimator::new(&config).unwrap();
+    let e_in = est.step(&inside);
+    assert!(e_in.is_solved() && !e_in.out_of_calibration, "{e_in:?}");
+    assert_eq!(e_in.flags() & estimate_flags::OUT_OF_CALIBRATION, 0);
+    est.reset();
+    let e = est.step(&far);
+    assert!(e.is_solved() && !e.held, "{e:?}");
+    assert!(e.out_of_calibration);
+    assert_ne!(e.flags() & estimate_flags::OUT_OF_CALIBRATION, 0);
+    // The prior saw the clamped load: the QP's f is that of the sample at the range's edge.
+    let clamped = Sample {
+        force_n: [0.2 * w, -3.0 * w, -0.2 * w],
+        moment_nm: [-0.1 * w, 0.02 * w, 0.15 * w],
+        ..inside
+    };
+    let (p_far, _) = est.diagonal_problem(&far).unwrap();
+    let (p_edge, _) = est.diagonal_problem(&clamped).unwrap();
+    assert_eq!(p_far.f.map(f32::to_bits), p_edge.f.map(f32::to_bits));
+    assert_ne!(p_far.b, p_edge.b, "the balance sees the sample's own load");
+    let model = &config.model;
+    let mut pull_n = 0.0;
+    for (g, f) in model.groups.iter().zip(e.group_force_n) {
+        let upper = model.activation_max * g.f_max_n;
+        assert!(
+            f >= 0.0 && f <= upper * (1.0 + 1e-5),
+            "group {f} N of {upper} N"
+        );
+        pull_n += upper;
+    }
+    let axial_bound = pull_n + far.force_n[1].abs();
+    assert!(e.medial_n >= 0.0 && e.lateral_n >= 0.0, "{e:?}");
+    assert!(
+        e.total_n <= axial_bound,
+        "{} N > {axial_bound} N",
+        e.total_n
+    );
+    // Balance of the axial row, recomputed: Σ f d_y − N_m − N_l = F_y (0.05 N + 1e-4 relative).
+    let contact = LCP.evaluate(far.flexion_rad).unwrap();
+    let theta = contact.flexion_rad;
+    let mut axial = -(f64::from(e.medial_n) + f64::from(e.lateral_n));
+    for (g, f) in model.groups.iter().zip(e.group_force_n) {
+        let d = g.direction.sample(theta).position_m.map(f64::from);
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        axial += f64::from(f) * d[1] / len;
+    }
+    let fy = f64::from(far.force_n[1]);
+    assert!(
+        (axial - fy).abs() <= 0.05 + 1e-4 * fy.abs(),
+        "{axial} vs {fy}"
+    );
+}

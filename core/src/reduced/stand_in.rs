@@ -18,8 +18,11 @@
 
 use core::f32::consts::FRAC_PI_2;
 
-use super::{DEFAULT_CONTACT_WEIGHT, MuscleGroup, PRIOR_TERMS, ReducedModel};
-use crate::config::{DeviceConfig, Limits};
+use super::{
+    DEFAULT_CONTACT_WEIGHT, MuscleGroup, PRIOR_TERMS, ReducedModel, UNCALIBRATED_MAX,
+    UNCALIBRATED_MIN,
+};
+use crate::config::{CalibrationTrials, DeviceConfig, Limits};
 use crate::contact::{Cubic, LCP, PointPath};
 
 /// Number of groups of the stand-in (the default group set of the issue, with the medial
@@ -125,6 +128,8 @@ pub const fn model(body_weight_n: f32) -> ReducedModel<GROUPS> {
         body_weight_n,
         contact_weight: DEFAULT_CONTACT_WEIGHT,
         activation_max: 1.0,
+        load_min: UNCALIBRATED_MIN,
+        load_max: UNCALIBRATED_MAX,
     }
 }
 
@@ -136,5 +141,6 @@ pub const fn config(body_weight_n: f32) -> DeviceConfig<GROUPS> {
         trajectory: LCP,
         model: model(body_weight_n),
         limits: Limits::DEFAULT,
+        calibration: CalibrationTrials::NONE,
     }
 }

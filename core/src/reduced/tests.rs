@@ -28,6 +28,8 @@ fn one_group_model() -> ReducedModel<1> {
         body_weight_n: 700.0,
         contact_weight: DEFAULT_CONTACT_WEIGHT,
         activation_max: 1.0,
+        load_min: UNCALIBRATED_MIN,
+        load_max: UNCALIBRATED_MAX,
     }
 }
 

@@ -247,7 +247,7 @@ pub mod estimate_status {
     }
 }
 
-/// Bits of `Estimate.flags`. Bits 5–7 are reserved: sent as 0, ignored by readers.
+/// Bits of `Estimate.flags`. Bits 6–7 are reserved: sent as 0, ignored by readers.
 pub mod estimate_flags {
     /// The sample was older than the estimator's staleness limit, or repeated a `seq`.
     pub const STALE: u8 = 1 << 0;
@@ -261,4 +261,8 @@ pub mod estimate_flags {
     /// the last good estimate's, and the next sample's solve resumes from where this one
     /// stopped (`genu_core::estimator`).
     pub const BUDGET_EXCEEDED: u8 = 1 << 4;
+    /// A load feature of the sample was outside the range of the configuration's calibration
+    /// set: the group-force prior saw it clamped to that range (`genu_core::reduced`, *Out of
+    /// the calibrated range*), so the estimate is an extrapolation of the reduced model.
+    pub const OUT_OF_CALIBRATION: u8 = 1 << 5;
 }

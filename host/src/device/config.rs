@@ -8,8 +8,9 @@
 //!
 //! ```toml
 //! format = "genu-device-config"
-//! version = 2                       # genu_core::config::CONFIG_FORMAT_VERSION
+//! version = 3                       # genu_core::config::CONFIG_FORMAT_VERSION
 //! config-version = 1
+//! calibration-trials = ["jw_ngait_og3.c3d", "jw_2legsquat1.c3d"]   # what the model was fitted on
 //!
 //! [trajectory]
 //! flexion-min-rad = 0.0
@@ -21,6 +22,8 @@
 //! body-weight-n = 700.0
 //! contact-weight = 0.001
 //! activation-max = 1.0              # upper bound of f_j / f_max,j
+//! load-min = [-0.2, -3.1, ...]      # calibration range of the 6 load features (BW, BW·m)
+//! load-max = [0.2, -0.4, ...]
 //!
 //! [[model.groups]]
 //! name = "vasti"                    # optional, for the reader; not in the binary record
@@ -37,9 +40,11 @@
 
 use std::path::{Path, PathBuf};
 
-use genu_core::config::{CONFIG_FORMAT_VERSION, ConfigError, DeviceConfig, Limits, encoded_len};
+use genu_core::config::{
+    CONFIG_FORMAT_VERSION, CalibrationTrials, ConfigError, DeviceConfig, Limits, encoded_len,
+};
 use genu_core::contact::{Cubic, PointPath, Trajectory};
-use genu_core::reduced::{MuscleGroup, PRIOR_TERMS, ReducedModel};
+use genu_core::reduced::{LOAD_FEATURES, MuscleGroup, PRIOR_TERMS, ReducedModel};
 use serde::{Deserialize, Serialize};
 
 /// The `format` value of the TOML view.
@@ -143,6 +148,10 @@ pub struct ModelToml {
     pub contact_weight: f64,
     /// Upper bound of the group activations.
     pub activation_max: f64,
+    /// Lowest value of each load feature over the calibration set (BW, BW·m).
+    pub load_min: [f64; LOAD_FEATURES],
+    /// Highest value of each load feature over the calibration set.
+    pub load_max: [f64; LOAD_FEATURES],
     /// The groups, in variable order.
     pub groups: Vec<GroupToml>,
 }
@@ -174,6 +183,8 @@ pub struct ConfigToml {
     pub version: u16,
     /// The configuration's own version.
     pub config_version: u16,
+    /// The names of the trials the model was calibrated on.
+    pub calibration_trials: Vec<String>,
     /// Contact-point trajectory.
     pub trajectory: TrajectoryToml,
     /// Reduced model.
@@ -231,6 +242,7 @@ impl ConfigToml {
             format: FORMAT.to_owned(),
             version: CONFIG_FORMAT_VERSION,
             config_version: config.config_version,
+            calibration_trials: config.calibration.names().map(str::to_owned).collect(),
             trajectory: TrajectoryToml {
                 flexion_min_rad: f64::from(t.flexion_min_rad),
                 flexion_max_rad: f64::from(t.flexion_max_rad),
@@ -243,6 +255,8 @@ impl ConfigToml {
                 body_weight_n: f64::from(config.model.body_weight_n),
                 contact_weight: f64::from(config.model.contact_weight),
                 activation_max: f64::from(config.model.activation_max),
+                load_min: config.model.load_min.map(f64::from),
+                load_max: config.model.load_max.map(f64::from),
                 groups,
             },
             limits: LimitsToml {
@@ -292,6 +306,17 @@ impl ConfigToml {
                 format!("{} groups, this build expects {K}", self.model.groups.len()),
             ));
         }
+        let calibration =
+            CalibrationTrials::from_names(self.calibration_trials.iter().map(String::as_str))
+                .ok_or_else(|| {
+                    invalid(
+                        "calibration-trials",
+                        format!(
+                            "names must be non-empty, without ';', and together at most {} bytes",
+                            genu_core::config::CALIBRATION_TRIALS_LEN
+                        ),
+                    )
+                })?;
         let mut groups = [MuscleGroup::default(); K];
         for (g, t) in groups.iter_mut().zip(&self.model.groups) {
             *g = MuscleGroup {
@@ -318,6 +343,8 @@ impl ConfigToml {
                 body_weight_n: narrow(self.model.body_weight_n),
                 contact_weight: narrow(self.model.contact_weight),
                 activation_max: narrow(self.model.activation_max),
+                load_min: self.model.load_min.map(narrow),
+                load_max: self.model.load_max.map(narrow),
             },
             limits: Limits {
                 flexion_min_rad: narrow(l.flexion_min_rad),
@@ -331,6 +358,7 @@ impl ConfigToml {
                 warm_max_iterations: l.warm_max_iterations,
                 staleness_us: l.staleness_us,
             },
+            calibration,
         };
         config
             .validate()
@@ -447,6 +475,10 @@ mod tests {
         config.model.activation_max = 3.0;
         config.model.groups[8].prior_n[5] = -123.25;
         config.model.groups[0].prior_n[6] = 0.1;
+        config.model.load_min[1] = -3.25;
+        config.model.load_max[4] = 0.0625;
+        config.calibration =
+            CalibrationTrials::from_names(["jw_ngait_og3.c3d", "jw_stairupf1.c3d"]).unwrap();
         let bin = dir.path().join("device.cfg");
         let view = dir.path().join("device.toml");
         write(&bin, &config, None).unwrap();
@@ -458,6 +490,10 @@ mod tests {
         assert!(text.contains("format = \"genu-device-config\""), "{text}");
         assert!(text.contains("name = \"vasti\""), "{text}");
         assert!(text.contains("activation-max = 3.0"), "{text}");
+        assert!(
+            text.contains(r#"calibration-trials = ["jw_ngait_og3.c3d", "jw_stairupf1.c3d"]"#),
+            "{text}"
+        );
     }
 
     /// Issue 18 item 15: a flipped header byte (here the group count) is a CRC failure, not

@@ -45,12 +45,31 @@
 //! static optimisation has no upper bound, so the reduced one must allow what it used). On JW
 //! og3 the fit and the comparison in `host/tests/reduced_vs_full.rs` use the same trial: the
 //! numbers there are in-sample, with a leave-out check within the trial beside them.
+//!
+//! # Several trials ([`reduce_over`], [`Reduction::fit_prior_over`])
+//! A calibration set of several trials of one subject fits every part on all of them: the
+//! lines are sampled on each trial's leg and averaged, the pooling weights are the mean
+//! stance forces over every trial, the prior's rows are every trial's frames, and the
+//! activation bound and the calibration range ([`Reduction::load_min`], what the device clamps
+//! the prior's features to) come from all of them. [`crate::device::calibrate`] drives it and
+//! judges it leaving one trial out.
+//!
+//! # Ridge
+//! The load features are correlated over a task (axial force and flexion moment rise
+//! together in stance) and some barely vary (the axial moment `M_y`, a few 0.001 BW·m): least
+//! squares then gives them coefficients of tens of kN per BW·m that extrapolate wildly to a
+//! trial whose loads differ (og3 alone: −58 kN per BW·m of `M_y` for the vasti). So the prior
+//! is fitted as a ridge regression on the features standardised over the fitted rows,
+//! `min Σ (f − c·φ)² + ridge · n · Σ_k (c_k σ_k)²`, the constant unpenalised:
+//! [`DEFAULT_RIDGE`] = 0.1 shrinks each standardised direction whose share of the rows'
+//! variance is below a tenth of one feature's, and was chosen on that ground before any
+//! left-out comparison (variants are reported, not picked by score).
 
-use genu_core::config::{DeviceConfig, Limits};
+use genu_core::config::{CalibrationTrials, DeviceConfig, Limits};
 use genu_core::contact::{Cubic, PointPath, Trajectory};
 use genu_core::reduced::{
-    ACTIVATION_MAX_RANGE, DEFAULT_CONTACT_WEIGHT, MuscleGroup, PRIOR_TERMS, ReducedModel,
-    prior_features,
+    ACTIVATION_MAX_RANGE, DEFAULT_CONTACT_WEIGHT, LOAD_FEATURES, MuscleGroup, PRIOR_TERMS,
+    ReducedModel, UNCALIBRATED_MAX, UNCALIBRATED_MIN, prior_features,
 };
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 
@@ -264,25 +283,43 @@ impl Weighting {
         forces: &crate::msk::forces::contact::ContactForces,
         side: Side,
     ) -> Option<Self> {
-        let sfx = side.osim_suffix();
-        let mut sum = vec![0.0; forces.muscles.len()];
+        Self::mean_stance_forces_over(&[(forces, side)])
+    }
+
+    /// [`mean_stance_forces`](Self::mean_stance_forces) pooled over several trials: each
+    /// unit's mean force over every solved stance frame of all of them (so a longer trial
+    /// weighs more), by base name (each trial's side suffix removed). `None` when no frame
+    /// solved.
+    pub fn mean_stance_forces_over(
+        trials: &[(&crate::msk::forces::contact::ContactForces, Side)],
+    ) -> Option<Self> {
+        let mut sums: Vec<(String, f64)> = Vec::new();
         let mut n = 0usize;
-        for (_, s) in forces.solved() {
-            for (acc, f) in sum.iter_mut().zip(s.muscle_forces_n.iter()) {
-                *acc += f;
+        for (forces, side) in trials {
+            let sfx = side.osim_suffix();
+            let bases: Vec<&str> = forces
+                .muscles
+                .iter()
+                .map(|name| name.strip_suffix(sfx).unwrap_or(name))
+                .collect();
+            for base in &bases {
+                if !sums.iter().any(|(b, _)| b == base) {
+                    sums.push(((*base).to_string(), 0.0));
+                }
             }
-            n += 1;
+            for (_, s) in forces.solved() {
+                for (base, f) in bases.iter().zip(s.muscle_forces_n.iter()) {
+                    if let Some((_, acc)) = sums.iter_mut().find(|(b, _)| b == base) {
+                        *acc += f;
+                    }
+                }
+                n += 1;
+            }
         }
         (n > 0).then(|| {
             Self::Given(
-                forces
-                    .muscles
-                    .iter()
-                    .zip(sum)
-                    .map(|(name, total)| {
-                        let base = name.strip_suffix(sfx).unwrap_or(name);
-                        (base.to_string(), total / n as f64)
-                    })
+                sums.into_iter()
+                    .map(|(b, total)| (b, total / n as f64))
                     .collect(),
             )
         })
@@ -337,6 +374,11 @@ pub struct Reduction {
     /// Upper bound of the group activations ([`ReducedModel::activation_max`]): 1 unless a
     /// prior was fitted.
     pub activation_max: f64,
+    /// Calibration range of the prior's load features ([`ReducedModel::load_min`]): the
+    /// fitted frames' smallest values, [`UNCALIBRATED_MIN`] unless a prior was fitted.
+    pub load_min: [f32; LOAD_FEATURES],
+    /// The fitted frames' largest values, [`UNCALIBRATED_MAX`] unless a prior was fitted.
+    pub load_max: [f32; LOAD_FEATURES],
 }
 
 /// Which features of [`prior_features`] the group-force prior uses.
@@ -393,6 +435,23 @@ pub struct PriorFit {
     /// Per group, in variable order.
     pub groups: Vec<PriorGroupFit>,
 }
+
+/// One calibration trial's data for the prior: the full model's static optimisation, the
+/// trial's stance stream (the device's input, same frames) and the body weight its features
+/// are scaled by.
+#[derive(Debug, Clone, Copy)]
+pub struct PriorData<'a> {
+    /// The full model on the trial.
+    pub full: &'a ContactForces,
+    /// The trial's stream samples (matched to `full`'s frames by time).
+    pub stream: &'a [crate::device::stream::StreamSample],
+    /// Body weight of the trial (N).
+    pub body_weight_n: f32,
+}
+
+/// Ridge weight of `genu reduce`'s prior fit ([`Reduction::fit_prior_over`]), chosen before
+/// any comparison with the full model on left-out trials (module docs, *Ridge*).
+pub const DEFAULT_RIDGE: f64 = 0.1;
 
 /// One fitting frame: features and the full model's group forces (N).
 type PriorRow = ([f64; PRIOR_TERMS], Vec<f64>);
@@ -483,70 +542,112 @@ pub fn reduce(
     specs: &[GroupSpec],
     weighting: &Weighting,
 ) -> Result<Reduction, ReduceError> {
-    if let Some(e) = leg.skipped.first() {
-        return Err(e.clone().into());
+    reduce_over(&[leg], trajectory, specs, weighting)
+}
+
+/// A group's members in one leg, with their pooling weights.
+fn members_of<'a>(
+    leg: &'a Leg,
+    spec: &GroupSpec,
+    weighting: &Weighting,
+) -> Result<Vec<(&'a MusculotendonUnit, f64)>, ReduceError> {
+    let sfx = leg.muscles.side.osim_suffix();
+    let mut members = Vec::new();
+    for m in spec.members {
+        let name = format!("{m}{sfx}");
+        let unit = leg
+            .muscles
+            .index_of(&name)
+            .and_then(|i| leg.muscles.units.get(i))
+            .ok_or_else(|| ReduceError::MissingMember {
+                group: spec.name.to_string(),
+                unit: name.clone(),
+            })?;
+        let w = match weighting {
+            Weighting::MaxIsometricForce => unit.max_isometric_force_n,
+            Weighting::Given(list) => list.iter().find(|(n, _)| n == m).map_or(0.0, |(_, w)| *w),
+        };
+        members.push((unit, w));
     }
-    let side = leg.muscles.side;
-    let sfx = side.osim_suffix();
-    // Every knee-crossing unit must be in a group.
-    for u in leg.muscles.units.iter().filter(|u| crosses_knee(u)) {
-        let in_group = specs
-            .iter()
-            .any(|s| s.members.iter().any(|m| format!("{m}{sfx}") == u.name));
-        if !in_group {
-            return Err(ReduceError::Unassigned(u.name.clone()));
-        }
+    let total_w: f64 = members.iter().map(|(_, w)| w).sum();
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN has no weight
+    if !(total_w > 0.0) {
+        return Err(ReduceError::NoWeight(spec.name.to_string()));
     }
+    Ok(members)
+}
+
+/// [`reduce`] over the legs of several calibration trials (the same subject's segments as
+/// each trial's markers give them): at every sampled flexion a group's tibial point and
+/// direction are the means over the legs of each leg's pooled line (the directions
+/// renormalised), then fitted as for one leg. Strengths and members are the first leg's
+/// (gait2392's, the same in every leg).
+pub fn reduce_over(
+    legs: &[&Leg],
+    trajectory: &Trajectory,
+    specs: &[GroupSpec],
+    weighting: &Weighting,
+) -> Result<Reduction, ReduceError> {
+    let Some(first) = legs.first() else {
+        return Err(ReduceError::Prior("no calibration trial".into()));
+    };
     let flexions = sample_flexions_rad();
-    let poses = flexions
-        .iter()
-        .map(|&t| leg.pose_at(trajectory, t))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut all_poses = Vec::with_capacity(legs.len());
+    for leg in legs {
+        if let Some(e) = leg.skipped.first() {
+            return Err(e.clone().into());
+        }
+        let sfx = leg.muscles.side.osim_suffix();
+        // Every knee-crossing unit must be in a group.
+        for u in leg.muscles.units.iter().filter(|u| crosses_knee(u)) {
+            let in_group = specs
+                .iter()
+                .any(|s| s.members.iter().any(|m| format!("{m}{sfx}") == u.name));
+            if !in_group {
+                return Err(ReduceError::Unassigned(u.name.clone()));
+            }
+        }
+        all_poses.push(
+            flexions
+                .iter()
+                .map(|&t| leg.pose_at(trajectory, t))
+                .collect::<Result<Vec<_>, _>>()?,
+        );
+    }
     let mut groups = Vec::with_capacity(specs.len());
     for spec in specs {
-        let mut members = Vec::new();
-        for m in spec.members {
-            let name = format!("{m}{sfx}");
-            let unit = leg
-                .muscles
-                .index_of(&name)
-                .and_then(|i| leg.muscles.units.get(i))
-                .ok_or_else(|| ReduceError::MissingMember {
-                    group: spec.name.to_string(),
-                    unit: name.clone(),
-                })?;
-            let w = match weighting {
-                Weighting::MaxIsometricForce => unit.max_isometric_force_n,
-                Weighting::Given(list) => {
-                    list.iter().find(|(n, _)| n == m).map_or(0.0, |(_, w)| *w)
+        let members = members_of(first, spec, weighting)?;
+        let mut sums = vec![(Vector3::zeros(), Vector3::zeros()); flexions.len()];
+        for (leg, poses) in legs.iter().zip(&all_poses) {
+            let side = leg.muscles.side;
+            let leg_members = members_of(leg, spec, weighting)?;
+            let total_w: f64 = leg_members.iter().map(|(_, w)| w).sum();
+            for ((q, &theta), sum) in poses.iter().zip(&flexions).zip(sums.iter_mut()) {
+                let (mut r, mut d) = (Vector3::zeros(), Vector3::zeros());
+                for (unit, w) in &leg_members {
+                    let (ri, di) =
+                        crossing_line(unit, q, side)?.ok_or_else(|| ReduceError::NotCrossing {
+                            group: spec.name.to_string(),
+                            unit: unit.name.clone(),
+                            flexion_deg: theta.to_degrees(),
+                        })?;
+                    r += ri * (*w / total_w);
+                    d += di * (*w / total_w);
                 }
-            };
-            members.push((unit, w));
-        }
-        let total_w: f64 = members.iter().map(|(_, w)| w).sum();
-        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN has no weight
-        if !(total_w > 0.0) {
-            return Err(ReduceError::NoWeight(spec.name.to_string()));
-        }
-        let mut samples = Vec::with_capacity(SAMPLES);
-        for (q, &theta) in poses.iter().zip(&flexions) {
-            let (mut r, mut d) = (Vector3::zeros(), Vector3::zeros());
-            for (unit, w) in &members {
-                let (ri, di) =
-                    crossing_line(unit, q, side)?.ok_or_else(|| ReduceError::NotCrossing {
-                        group: spec.name.to_string(),
-                        unit: unit.name.clone(),
-                        flexion_deg: theta.to_degrees(),
-                    })?;
-                r += ri * (*w / total_w);
-                d += di * (*w / total_w);
+                sum.0 += r;
+                sum.1 += d.normalize();
             }
-            samples.push(LineSample {
-                flexion_rad: theta,
-                point_m: r,
-                direction: d.normalize(),
-            });
         }
+        let n_legs = legs.len() as f64;
+        let samples: Vec<LineSample> = sums
+            .iter()
+            .zip(&flexions)
+            .map(|((r, d), &theta)| LineSample {
+                flexion_rad: theta,
+                point_m: r / n_legs,
+                direction: d.normalize(),
+            })
+            .collect();
         let fit_err = || ReduceError::Fit(spec.name.to_string());
         let points: Vec<Vector3<f64>> = samples.iter().map(|s| s.point_m).collect();
         let dirs: Vec<Vector3<f64>> = samples.iter().map(|s| s.direction).collect();
@@ -593,6 +694,8 @@ pub fn reduce(
     Ok(Reduction {
         groups,
         activation_max: 1.0,
+        load_min: UNCALIBRATED_MIN,
+        load_max: UNCALIBRATED_MAX,
     })
 }
 
@@ -618,14 +721,16 @@ impl Reduction {
             body_weight_n,
             contact_weight: DEFAULT_CONTACT_WEIGHT,
             activation_max: self.activation_max as f32,
+            load_min: self.load_min,
+            load_max: self.load_max,
         })
     }
 
     /// Fits the group-force prior (module docs) to the full model `full` on the stance
     /// samples `stream` of the same trial, using the frames whose index among the matched
     /// solved frames satisfies `fit_on` (all of them for the device; a subset for leave-out
-    /// checks), and sets the groups' `prior_n` and [`Reduction::activation_max`].
-    /// [`PriorTerms::None`] clears them (format-1 objective).
+    /// checks), by ordinary least squares: [`fit_prior_over`](Self::fit_prior_over) of one
+    /// trial with no ridge.
     pub fn fit_prior(
         &mut self,
         full: &ContactForces,
@@ -634,17 +739,38 @@ impl Reduction {
         terms: PriorTerms,
         fit_on: impl Fn(usize) -> bool,
     ) -> Result<PriorFit, ReduceError> {
+        let data = PriorData {
+            full,
+            stream,
+            body_weight_n,
+        };
+        self.fit_prior_over(&[data], terms, 0.0, fit_on)
+    }
+
+    /// Fits the group-force prior on several calibration trials at once: the rows (features,
+    /// full-model group forces) of every trial's matched solved stance frames, in trial then
+    /// frame order, those whose index satisfies `fit_on`. Sets the groups' `prior_n`,
+    /// [`Reduction::activation_max`] (the largest full-model group activation over the rows,
+    /// rounded up) and the calibration range [`Reduction::load_min`]..[`Reduction::load_max`]
+    /// (each load feature's extremes over the rows). [`PriorTerms::None`] clears them all.
+    ///
+    /// `ridge` is the ridge weight on the load features standardised over the rows (z-scores),
+    /// relative to the number of rows: it minimises `Σ (f − c·φ)² + ridge · n · Σ_k β_k²` with
+    /// `β_k = c_k σ_k` and the constant unpenalised (module docs, *Ridge*). 0 is ordinary least
+    /// squares.
+    pub fn fit_prior_over(
+        &mut self,
+        trials: &[PriorData<'_>],
+        terms: PriorTerms,
+        ridge: f64,
+        fit_on: impl Fn(usize) -> bool,
+    ) -> Result<PriorFit, ReduceError> {
         for g in &mut self.groups {
             g.group.prior_n = [0.0; PRIOR_TERMS];
         }
         self.activation_max = 1.0;
-        let rows: Vec<PriorRow> = prior_rows(&self.groups, full, stream, body_weight_n)?
-            .into_iter()
-            .enumerate()
-            .filter(|(i, _)| fit_on(*i))
-            .map(|(_, r)| r)
-            .collect();
-        let idx = terms.indices();
+        self.load_min = UNCALIBRATED_MIN;
+        self.load_max = UNCALIBRATED_MAX;
         if terms == PriorTerms::None {
             return Ok(PriorFit {
                 terms,
@@ -653,6 +779,23 @@ impl Reduction {
                 groups: Vec::new(),
             });
         }
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is refused
+        if !(ridge >= 0.0 && ridge.is_finite()) {
+            return Err(ReduceError::Prior(format!(
+                "ridge weight {ridge} is not finite and ≥ 0"
+            )));
+        }
+        let mut rows: Vec<PriorRow> = Vec::new();
+        for t in trials {
+            rows.extend(prior_rows(&self.groups, t.full, t.stream, t.body_weight_n)?);
+        }
+        let rows: Vec<PriorRow> = rows
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| fit_on(*i))
+            .map(|(_, r)| r)
+            .collect();
+        let idx = terms.indices();
         if rows.len() < 2 * idx.len() {
             return Err(ReduceError::Prior(format!(
                 "{} frames for {} terms",
@@ -660,8 +803,56 @@ impl Reduction {
                 idx.len()
             )));
         }
-        let a = DMatrix::from_fn(rows.len(), idx.len(), |i, j| rows[i].0[idx[j]]);
-        let svd = a.svd(true, true);
+        let n = rows.len() as f64;
+        // Load features (all of `idx` but the constant 0), standardised.
+        let load: Vec<usize> = idx.iter().copied().filter(|&i| i > 0).collect();
+        let mean: Vec<f64> = load
+            .iter()
+            .map(|&i| rows.iter().map(|r| r.0[i]).sum::<f64>() / n)
+            .collect();
+        let sd: Vec<f64> = load
+            .iter()
+            .zip(&mean)
+            .map(|(&i, m)| (rows.iter().map(|r| (r.0[i] - m).powi(2)).sum::<f64>() / n).sqrt())
+            .collect();
+        for &i in &load {
+            let (lo, hi) = rows
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                    (lo.min(r.0[i]), hi.max(r.0[i]))
+                });
+            // Rounded outwards to f32, so that every fitted frame is inside the device's range.
+            let (lo32, hi32) = (lo as f32, hi as f32);
+            self.load_min[i - 1] = if f64::from(lo32) > lo {
+                lo32.next_down()
+            } else {
+                lo32
+            };
+            self.load_max[i - 1] = if f64::from(hi32) < hi {
+                hi32.next_up()
+            } else {
+                hi32
+            };
+        }
+        // Design: centred, standardised load columns (a constant column contributes nothing),
+        // and √(ridge n) I below them.
+        let p = load.len();
+        let lambda = (ridge * n).sqrt();
+        let extra = if ridge > 0.0 { p } else { 0 };
+        let z = DMatrix::from_fn(rows.len() + extra, p, |r, k| {
+            if r < rows.len() {
+                if sd[k] > 0.0 {
+                    (rows[r].0[load[k]] - mean[k]) / sd[k]
+                } else {
+                    0.0
+                }
+            } else if r - rows.len() == k {
+                lambda
+            } else {
+                0.0
+            }
+        });
+        let svd = z.svd(true, true);
         // Largest full-model activation, rounded up: the reduced bound must allow it.
         let mut peak = 1.0f64;
         for (j, g) in self.groups.iter().enumerate() {
@@ -673,24 +864,35 @@ impl Reduction {
         self.activation_max = peak.ceil().clamp(f64::from(lo), f64::from(hi));
         let mut fits = Vec::with_capacity(self.groups.len());
         for (j, g) in self.groups.iter_mut().enumerate() {
-            let b = DVector::from_iterator(rows.len(), rows.iter().map(|(_, f)| f[j]));
-            let x = svd
+            let y_mean = rows.iter().map(|(_, f)| f[j]).sum::<f64>() / n;
+            let b = DVector::from_fn(rows.len() + extra, |r, _| {
+                if r < rows.len() {
+                    rows[r].1[j] - y_mean
+                } else {
+                    0.0
+                }
+            });
+            let beta = svd
                 .solve(&b, 1e-12)
                 .map_err(|e| ReduceError::Prior(format!("group {}: {e}", g.name)))?;
-            if !x.iter().all(|v| v.is_finite()) {
+            let mut c = [0.0f64; PRIOR_TERMS];
+            c[0] = y_mean;
+            for (k, &i) in load.iter().enumerate() {
+                if sd[k] > 0.0 {
+                    c[i] = beta[k] / sd[k];
+                    c[0] -= c[i] * mean[k];
+                }
+            }
+            if !c.iter().all(|v| v.is_finite()) {
                 return Err(ReduceError::Prior(format!(
                     "group {}: non-finite coefficient",
                     g.name
                 )));
             }
-            for (k, &i) in idx.iter().enumerate() {
-                {
-                    g.group.prior_n[i] = x[k] as f32;
-                }
+            for (slot, v) in g.group.prior_n.iter_mut().zip(c) {
+                *slot = v as f32;
             }
             let upper = self.activation_max * g.f_max_n;
-            let n = rows.len() as f64;
-            let mean_n = b.sum() / n;
             let (mut ss_res, mut ss_tot) = (0.0, 0.0);
             for (phi, f) in &rows {
                 let prior: f64 = g
@@ -701,11 +903,11 @@ impl Reduction {
                     .map(|(c, v)| f64::from(*c) * v)
                     .sum();
                 ss_res += (prior.clamp(0.0, upper) - f[j]).powi(2);
-                ss_tot += (f[j] - mean_n).powi(2);
+                ss_tot += (f[j] - y_mean).powi(2);
             }
             fits.push(PriorGroupFit {
                 name: g.name.clone(),
-                mean_n,
+                mean_n: y_mean,
                 rms_n: (ss_res / n).sqrt(),
                 r_squared: if ss_tot > 0.0 {
                     1.0 - ss_res / ss_tot
@@ -723,17 +925,36 @@ impl Reduction {
     }
 
     /// The device configuration: `trajectory`, this model and [`Limits::DEFAULT`],
-    /// `config_version` 1. Not validated here ([`crate::device::config::write`] does).
+    /// `config_version` 1, no calibration trials named ([`Reduction::config_named`] names
+    /// them). Not validated here ([`crate::device::config::write`] does).
     pub fn config<const K: usize>(
         &self,
         trajectory: &Trajectory,
         body_weight_n: f32,
     ) -> Result<DeviceConfig<K>, ReduceError> {
+        self.config_named(trajectory, body_weight_n, &[])
+    }
+
+    /// [`Reduction::config`] naming the calibration trials `trials` (file names) in the record.
+    pub fn config_named<const K: usize>(
+        &self,
+        trajectory: &Trajectory,
+        body_weight_n: f32,
+        trials: &[&str],
+    ) -> Result<DeviceConfig<K>, ReduceError> {
+        let calibration = CalibrationTrials::from_names(trials.iter().copied()).ok_or_else(|| {
+            ReduceError::Prior(format!(
+                "the calibration trials' names ({}) do not fit the record's {} bytes or hold ';'",
+                trials.join(", "),
+                genu_core::config::CALIBRATION_TRIALS_LEN
+            ))
+        })?;
         Ok(DeviceConfig {
             config_version: 1,
             trajectory: *trajectory,
             model: self.model(body_weight_n)?,
             limits: Limits::DEFAULT,
+            calibration,
         })
     }
 }
