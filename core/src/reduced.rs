@@ -498,6 +498,7 @@ impl<const K: usize> ReducedModel<K> {
             .zip(&self.load_max)
         {
             // Comparisons rather than `clamp` (a library call on the Cortex-M4F, and it keeps NaN).
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must count as outside
             if *x > hi {
                 *x = hi;
                 outside = true;
