@@ -44,3 +44,27 @@ mod side;
 mod test_rng;
 
 pub use side::Side;
+
+/// An error and its causes (outermost first) in one line, `outer: inner: …`: a cause left out
+/// when its text is already in the line (errors that print their source, then have it printed
+/// again), and a cause's leading `F: ` dropped when the line already ends with `F` (`cannot
+/// read F` then `F: why`). The one rule of the CLI's `genu: error:` lines and the Python
+/// bindings' exceptions.
+pub fn error_line(causes: impl IntoIterator<Item = String>) -> String {
+    let mut text = String::new();
+    for mut s in causes {
+        let last = text.rsplit(' ').next().unwrap_or("");
+        if !last.is_empty()
+            && let Some(rest) = s.strip_prefix(&format!("{last}: "))
+        {
+            s = rest.to_owned();
+        }
+        if !text.contains(&s) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&s);
+        }
+    }
+    text
+}

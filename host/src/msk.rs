@@ -34,7 +34,10 @@
 //!   reference pose: `Φ = [Φ_k; Φ_r]`, `K`, marker residuals.
 //! - [`mko`]: multibody kinematic optimisation, frame by frame (Newton on the KKT system, with
 //!   the contact points iterated on flexion).
-//! - [`angles`]: hip, knee and ankle angles (Z-X-Y) of a solved configuration.
+//! - [`angles`]: hip, knee and ankle angles (Z-X-Y) of a solved configuration;
+//!   [`opensim_coordinates`]: the same leg as gait2392's coordinates (names, units, signs).
+//! - [`knee_choice`]: the knee joints a run chooses by name; [`body_mass`]: the subject's mass
+//!   a run believes, and its plausible range.
 //! - [`from_markers`]: path (a), a leg's reference pose from a movement trial's markers alone;
 //!   [`marker_set`]: which labels play which role (`markers.toml`, the built-in sets, subject
 //!   prefixes and fallbacks).
@@ -70,6 +73,7 @@
 //! - SI units throughout (m, kg, s, rad); gravity is an input vector in the lab frame.
 
 pub mod angles;
+pub mod body_mass;
 pub mod derivatives;
 pub mod external;
 pub mod forces;
@@ -80,6 +84,7 @@ pub mod inertia;
 pub mod interpolation;
 pub mod joint;
 pub mod joint_centre;
+pub mod knee_choice;
 pub mod leg;
 pub mod marker_placement;
 pub mod marker_set;
@@ -87,6 +92,7 @@ pub mod mko;
 pub mod model;
 pub mod muscle;
 pub mod newton_euler;
+pub mod opensim_coordinates;
 pub mod reference;
 pub mod segment;
 pub mod segment_inertia;

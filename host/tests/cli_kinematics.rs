@@ -57,6 +57,48 @@ fn jw_og3_outputs_have_the_issue_names() {
     let mot = genu_host::io::sto::read_sto(dir.path().join("jw_ngait_og3_kinematics.mot")).unwrap();
     assert_eq!(mot.n_rows(), 291);
     assert!(mot.column("knee_flexion_r").is_some());
+    // <stem>_ik.mot: every column a gait2392 coordinate, in degrees, gait2392's signs.
+    let osim = genu_host::data_or_skip!("gait2392/gait2392_thelen2003muscle.osim");
+    let model = genu_host::io::osim::read(&osim).unwrap();
+    let ik = genu_host::io::sto::read_sto(dir.path().join("jw_ngait_og3_ik.mot")).unwrap();
+    assert_eq!(ik.n_rows(), 291);
+    assert_eq!(ik.labels[0], "time");
+    assert!(
+        ik.header
+            .iter()
+            .any(|(k, v)| k == "inDegrees" && v == "yes")
+    );
+    for name in &ik.labels[1..] {
+        assert!(
+            model.coordinate(name).is_ok(),
+            "{name} is not a gait2392 coordinate"
+        );
+    }
+    for name in [
+        "pelvis_tilt",
+        "pelvis_tx",
+        "hip_flexion_r",
+        "knee_angle_r",
+        "ankle_angle_r",
+    ] {
+        assert!(ik.column(name).is_some(), "{name} missing");
+    }
+    // The knee is negative in flexion: over a gait cycle it reaches some 60° of flexion, and
+    // equals minus the kinematics CSV's flexion.
+    let knee = ik.column("knee_angle_r").unwrap();
+    let flexion = mot.column("knee_flexion_r").unwrap();
+    let deepest = knee.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        (-80.0..=-40.0).contains(&deepest),
+        "deepest knee_angle_r {deepest}"
+    );
+    for (a, b) in knee.iter().zip(flexion) {
+        assert!((a + b).abs() < 1e-6, "{a} vs {b}");
+    }
+    // The pelvis is about a metre above the ground (Y up in OpenSim's ground).
+    let ty = ik.column("pelvis_ty").unwrap();
+    let mean = ty.iter().sum::<f64>() / ty.len() as f64;
+    assert!((0.7..=1.2).contains(&mean), "mean pelvis_ty {mean} m");
     assert!(dir.path().join("jw_ngait_og3_segments.csv").is_file());
     assert!(
         dir.path()

@@ -7,6 +7,8 @@
 //! - [`ContactModel::frame`] takes one [`PoseFrame`] and returns a [`FrameContact`]: per
 //!   compartment, the contact point in both bone frames, the signed minimum distance, the
 //!   proximity area and vertex count.
+//! - [`read_posed_knee`] reads the surfaces and poses from files into genu's frames (and a left
+//!   knee into a right knee's): what [`ContactModel`] takes.
 //! - [`ContactConfig`] (from `contact.toml`, see [`config`]) holds the choices: articular region,
 //!   eminence band, proximity bound, weights.
 //! - [`table`]: the contact CSV that `genu contact` writes and `genu fit` / `genu compare` read,
@@ -38,7 +40,7 @@ pub mod config;
 pub mod table;
 
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Point3};
 
@@ -548,3 +550,91 @@ fn articular_vertices(tibia: &TriMesh, config: &ContactConfig) -> (Vec<Vertex>, 
 
 #[cfg(test)]
 pub(crate) mod tests;
+
+/// Femur and tibia surfaces and their poses, in genu's frames and a right knee's: what
+/// [`ContactModel::new`] and [`ContactModel::frame`] take ([`read_posed_knee`]).
+#[derive(Debug, Clone)]
+pub struct PosedKnee {
+    /// The femur (or femoral component), in its own frame.
+    pub femur: TriMesh,
+    /// The tibia (or tibial insert), in its own frame.
+    pub tibia: TriMesh,
+    /// The femur-to-tibia pose of every frame.
+    pub poses: PoseSequence,
+    /// What the caller should tell the user (a length unit guessed, for one).
+    pub notes: Vec<String>,
+}
+
+/// Why [`read_posed_knee`] read nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadKneeError {
+    /// A surface cannot be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Mesh {
+        /// The STL.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: crate::io::stl::StlError,
+    },
+    /// The poses cannot be read.
+    #[error("cannot read poses from {}: {source}", path.display())]
+    Poses {
+        /// The pose file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: Box<crate::contact_points::pose::PoseError>,
+    },
+}
+
+/// Reads the femur and tibia STLs (in `unit`; `None`: metres, or millimetres for a mesh wider
+/// than 1 m, with a note) and the poses (any file [`crate::contact_points::pose::read_poses`]
+/// reads, `joint_model` for OpenSim coordinates), turned into genu's frames
+/// ([`in_genu_frames`]) and, for a left knee, into a right knee's ([`mirrored`]).
+///
+/// # Errors
+/// A file cannot be read, named in the error.
+pub fn read_posed_knee(
+    femur: &Path,
+    tibia: &Path,
+    poses: &Path,
+    joint_model: Option<&Path>,
+    side: crate::Side,
+    unit: Option<crate::io::mesh::LengthUnit>,
+) -> Result<PosedKnee, ReadKneeError> {
+    let mut notes = Vec::new();
+    let mut read_mesh = |path: &Path| {
+        let mesh = match unit {
+            Some(unit) => crate::io::stl::read_mesh(path, unit),
+            None => crate::io::stl::read_mesh_auto(path).map(|(mesh, note)| {
+                notes.extend(note);
+                mesh
+            }),
+        };
+        mesh.map_err(|source| ReadKneeError::Mesh {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    let femur = read_mesh(femur)?;
+    let tibia = read_mesh(tibia)?;
+    let sequence =
+        crate::contact_points::pose::read_poses(poses, joint_model).map_err(|source| {
+            ReadKneeError::Poses {
+                path: poses.to_path_buf(),
+                source: Box::new(source),
+            }
+        })?;
+    let (femur, tibia, sequence) = in_genu_frames(&femur, &tibia, &sequence);
+    let (femur, tibia, poses) = match side {
+        crate::Side::Right => (femur, tibia, sequence),
+        crate::Side::Left => mirrored(&femur, &tibia, &sequence),
+    };
+    Ok(PosedKnee {
+        femur,
+        tibia,
+        poses,
+        notes,
+    })
+}

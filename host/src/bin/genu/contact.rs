@@ -1,14 +1,12 @@
 //! `genu contact`: the medial and lateral contact points of posed femur and tibia surfaces,
 //! frame by frame ([`genu_host::contact_points::contact`]), into a CSV and optionally a plot.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use genu_host::Side;
 use genu_host::contact_points::contact::{self, ContactConfig, ContactModel, table};
-use genu_host::contact_points::pose;
 use genu_host::io::mesh::LengthUnit;
-use genu_host::io::stl;
 use genu_host::plot;
 
 use crate::exit::{Exit, WithExit, fail};
@@ -78,29 +76,23 @@ pub fn run(args: &ContactArgs) -> Result<()> {
         Some(path) => ContactConfig::read(path)?,
         None => ContactConfig::default(),
     };
-    let read_mesh = |path: &Path| {
-        let mesh = match args.length_unit {
-            UnitArg::M => stl::read_mesh(path, LengthUnit::Metre),
-            UnitArg::Mm => stl::read_mesh(path, LengthUnit::Millimetre),
-            UnitArg::Auto => stl::read_mesh_auto(path).map(|(mesh, note)| {
-                if let Some(note) = note {
-                    eprintln!("note: {note}");
-                }
-                mesh
-            }),
-        };
-        mesh.with_context(|| format!("cannot read {}", path.display()))
+    let unit = match args.length_unit {
+        UnitArg::M => Some(LengthUnit::Metre),
+        UnitArg::Mm => Some(LengthUnit::Millimetre),
+        UnitArg::Auto => None,
     };
-    let femur = read_mesh(&args.femur)?;
-    let tibia = read_mesh(&args.tibia)?;
-    let poses = pose::read_poses(&args.poses, args.joint_model.as_deref())
-        .with_context(|| format!("cannot read poses from {}", args.poses.display()))?;
-    // Everything in genu's frames (X anterior, Y proximal, Z lateral) from here on.
-    let (femur, tibia, poses) = contact::in_genu_frames(&femur, &tibia, &poses);
-    let (femur, tibia, poses) = match args.side {
-        Side::Right => (femur, tibia, poses),
-        Side::Left => contact::mirrored(&femur, &tibia, &poses),
-    };
+    let knee = contact::read_posed_knee(
+        &args.femur,
+        &args.tibia,
+        &args.poses,
+        args.joint_model.as_deref(),
+        args.side,
+        unit,
+    )?;
+    for note in &knee.notes {
+        eprintln!("note: {note}");
+    }
+    let (femur, tibia, poses) = (knee.femur, knee.tibia, knee.poses);
     let model = ContactModel::new(&femur, &tibia, &config).with_context(|| {
         format!(
             "femur {}, tibia {}",

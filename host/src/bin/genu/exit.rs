@@ -60,24 +60,7 @@ impl fmt::Display for Failure {
 /// already in the line (errors that print their source, then have it printed again), and a
 /// cause's leading `F: ` dropped when the line already ends with `F`.
 pub fn message(error: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in error.chain() {
-        let mut s = cause.to_string();
-        // `cannot read F` then `F: why`: F once.
-        let last = text.rsplit(' ').next().unwrap_or("");
-        if !last.is_empty()
-            && let Some(rest) = s.strip_prefix(&format!("{last}: "))
-        {
-            s = rest.to_owned();
-        }
-        if !text.contains(&s) {
-            if !text.is_empty() {
-                text.push_str(": ");
-            }
-            text.push_str(&s);
-        }
-    }
-    text
+    genu_host::error_line(error.chain().map(ToString::to_string))
 }
 
 impl std::error::Error for Failure {}

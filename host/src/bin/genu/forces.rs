@@ -12,8 +12,8 @@ use anyhow::{Context, Result};
 use genu_host::Side;
 use genu_host::io::implant::body_weight_n;
 use genu_host::io::trial::Trial;
-use genu_host::msk::forces::contact::{self, ForcesRun};
-use genu_host::msk::forces::inverse_dynamics::{InverseDynamicsOptions, JW_BODY_MASS_KG};
+use genu_host::msk::forces::contact::{self, FORCES_COLUMNS, ForcesRun};
+use genu_host::msk::forces::inverse_dynamics::InverseDynamicsOptions;
 use genu_host::msk::gait::StanceCurve;
 use genu_host::msk::marker_set::MarkerSet;
 use genu_host::msk::newton_euler::KneeLoads;
@@ -22,30 +22,15 @@ use genu_host::msk::static_opt::StaticOptConfig;
 use serde::Serialize;
 
 use crate::exit::{Exit, fail};
-use crate::kinematics::{KneeChoice, knee_model};
+use crate::kinematics::knee_model;
 use crate::output::{self, Columns, Outputs, Time};
+use genu_host::msk::knee_choice::KneeChoice;
 
 /// The trial run when none is given (in the data directory).
 pub const DEFAULT_TRIAL: &str = "gc4-jw/jw_ngait_og3.c3d";
 
 /// The muscle model used when none is given (in the data directory).
 pub const DEFAULT_OSIM: &str = "gait2392/gait2392_thelen2003muscle.osim";
-
-/// The columns of `<stem>_forces.csv` (stable: users' scripts read them by name).
-pub const FORCES_COLUMNS: [&str; 12] = [
-    "time_s",
-    "stance_pct",
-    "medial_n",
-    "lateral_n",
-    "total_n",
-    "medial_bw",
-    "lateral_bw",
-    "total_bw",
-    "mr",
-    "kam_nm",
-    "kfm_nm",
-    "status",
-];
 
 /// The model and solver arguments shared by `genu forces` and `genu validate`.
 #[derive(Debug, clap::Args)]
@@ -139,55 +124,24 @@ impl ModelArgs {
     }
 }
 
-/// The body mass (kg): `--mass-kg` if given (a note when the file says otherwise), else the
-/// file's (C3D PROCESSING:Bodymass, with a note), else JW's for the default trial, else an error;
-/// a given or read mass must pass [`crate::mass::check_mass_kg`].
+/// The body mass (kg) of [`genu_host::msk::body_mass::body_mass_kg`], its note on stderr; a
+/// wrong value given or read is a command-line error (exit 2).
 pub fn body_mass_kg(
     given: Option<f64>,
     allow_implausible: bool,
     trial: &Trial,
     default_trial: bool,
 ) -> Result<f64> {
-    let file = trial.subject.body_mass_kg;
-    Ok(match (given, file) {
-        (Some(m), _) => {
-            crate::mass::check_mass_kg(m, allow_implausible)?;
-            if let Some(f) = file.filter(|f| (f - m).abs() > 1e-9) {
-                eprintln!(
-                    "note: {}: --mass-kg {m} kg instead of the file's {f} kg",
-                    trial.source.display()
-                );
-            }
-            m
-        }
-        (None, Some(f)) => {
-            crate::mass::check_mass_kg(f, allow_implausible)?;
-            eprintln!(
-                "note: {}: body mass {f} kg from the file (PROCESSING:Bodymass)",
-                trial.source.display()
-            );
-            f
-        }
-        (None, None) if default_trial => JW_BODY_MASS_KG,
-        (None, None) => anyhow::bail!(
-            "{}: the file gives no body mass (no PROCESSING:Bodymass): pass --mass-kg KG \
-                 (66.7 kg is JW's, the default only for the default trial)",
-            trial.source.display()
-        ),
-    })
+    let mass =
+        genu_host::msk::body_mass::body_mass_kg(given, allow_implausible, trial, default_trial)
+            .map_err(crate::mass::mass_error)?;
+    if let Some(note) = &mass.note {
+        eprintln!("note: {note}");
+    }
+    Ok(mass.kg)
 }
 
-/// Whether `given` is the default trial (none given, or JW og3 of the data directory by any
-/// path): the one trial whose subject's mass genu may assume.
-pub fn is_default_trial(given: Option<&Path>) -> bool {
-    given.is_none_or(|p| {
-        let default = genu_host::io::data::data_dir().join(DEFAULT_TRIAL);
-        match (p.canonicalize(), default.canonicalize()) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => false,
-        }
-    })
-}
+pub use genu_host::msk::body_mass::is_default_trial;
 
 /// Reads a C3D trial, with the file named in the error.
 pub fn read_trial(path: &Path) -> Result<Trial> {
@@ -267,39 +221,11 @@ pub fn write_forces(
     run: &ForcesRun,
     mass_kg: f64,
 ) -> Result<()> {
-    let bw = body_weight_n(mass_kg);
     let frames = &run.contact.frames;
     let nan = f64::NAN;
-    let mut rows: Vec<[f64; 11]> = Vec::with_capacity(frames.len());
-    let mut status = Vec::with_capacity(frames.len());
-    for f in frames {
-        let loads = &run.trial.dynamics.frames[f.frame].loads;
-        let (m, l, t, mr, st) = match &f.outcome {
-            Ok(s) => (s.medial_n, s.lateral_n, s.total_n(), s.mr(), "solved"),
-            Err(e) => (nan, nan, nan, nan, e.status()),
-        };
-        rows.push([
-            f.time_s,
-            f.stance_pct,
-            m,
-            l,
-            t,
-            m / bw,
-            l / bw,
-            t / bw,
-            mr,
-            loads.kam_nm,
-            loads.kfm_nm,
-        ]);
-        status.push(st);
-    }
-    let numbers = &FORCES_COLUMNS[..FORCES_COLUMNS.len() - 1];
-    let mut table = Columns::new(
-        numbers
-            .iter()
-            .enumerate()
-            .map(|(k, name)| (*name, rows.iter().map(|r| r[k]).collect())),
-    );
+    let forces = run.forces_table(mass_kg);
+    let status = forces.status;
+    let mut table = Columns::new(forces.numbers);
     outputs.stage(csv_path, |tmp| {
         table.write_csv(
             tmp,

@@ -5,7 +5,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use genu_core::contact::LCP;
 use genu_host::Side;
 use genu_host::io::c3d::read_c3d;
 use genu_host::io::implant::read_implant_csv;
@@ -15,38 +14,14 @@ use genu_host::msk::from_markers::{FromMarkersError, reference_from_markers};
 use genu_host::msk::marker_set::MarkerSet;
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
+use genu_host::msk::opensim_coordinates;
 use genu_host::msk::stance::detect_stance;
 use serde::Serialize;
 
 use crate::exit::{Exit, WithExit};
 use crate::output::{self, Columns, Outputs, Time};
 
-/// The knee joint of `genu kinematics`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum KneeChoice {
-    /// Contact-point superimposition with the generic linear contact-point trajectory.
-    Lcp,
-    /// Contact-point superimposition with the sphere-on-plane trajectory: the Feikes 2003
-    /// mechanism solved over 0–100° and fitted with cubics (Zeighami 2018's SPP).
-    Spp,
-    /// The Feikes 2003 sphere-on-plane parallel mechanism itself as the knee joint (two
-    /// spheres on planes, ACL, PCL and MCL isometric).
-    SppMechanism,
-    /// Contact-point superimposition with a personalised trajectory (`--trajectory`).
-    Pcp,
-}
-
-impl KneeChoice {
-    /// The name used in outputs (`lcp`, `spp`, `spp-mechanism`, `pcp`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Lcp => "lcp",
-            Self::Spp => "spp",
-            Self::SppMechanism => "spp-mechanism",
-            Self::Pcp => "pcp",
-        }
-    }
-}
+pub use genu_host::msk::knee_choice::KneeChoice;
 
 /// The `--json` summary of `genu kinematics` (keys in alphabetical order; the goniometer's
 /// only with `--implant-forces`).
@@ -92,6 +67,10 @@ pub struct KinematicsArgs {
     /// markers.toml. Default: the first built-in set the trial's labels fit.
     #[arg(long, value_name = "NAME|TOML")]
     marker_set: Option<PathBuf>,
+    /// The OpenSim model `<stem>_ik.mot` is written for: only its coordinates among gait2392's
+    /// names are written (a note names the others). Default: gait2392's names, all of them.
+    #[arg(long, value_name = "OSIM")]
+    osim: Option<PathBuf>,
 }
 
 /// A goniometer whose reading spans less than this over a trial is taken as absent or stuck:
@@ -143,26 +122,7 @@ pub fn warn_outliers(
 
 /// The model's knee for a `--knee` choice (`--trajectory` only with `pcp`).
 pub fn knee_model(choice: KneeChoice, trajectory: Option<&Path>) -> Result<KneeModel> {
-    Ok(match (choice, trajectory) {
-        (KneeChoice::Lcp, None) => KneeModel::ContactPoints(LCP),
-        (KneeChoice::Spp, None) => KneeModel::ContactPoints(
-            genu_host::contact_points::spp::feikes2003_trajectory()
-                .context("cannot build the SPP trajectory")?
-                .fit
-                .trajectory,
-        ),
-        (KneeChoice::SppMechanism, None) => KneeModel::Spp,
-        (KneeChoice::Pcp, Some(path)) => {
-            let file = genu_host::contact_points::trajectory::read_toml(path)
-                .with_context(|| format!("cannot read {}", path.display()))?;
-            KneeModel::ContactPoints(
-                file.trajectory()
-                    .with_context(|| path.display().to_string())?,
-            )
-        }
-        (KneeChoice::Pcp, None) => bail!("--knee pcp needs --trajectory FILE"),
-        (_, Some(_)) => bail!("--trajectory is only used with --knee pcp"),
-    })
+    Ok(choice.knee_model(trajectory)?)
 }
 
 /// Runs `genu kinematics`.
@@ -170,13 +130,26 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     let side = args.side;
     let knee = knee_model(args.knee, args.trajectory.as_deref()).exit(Exit::Usage)?;
     let mut outputs = Outputs::new([&args.trial]);
-    for input in args.implant_forces.iter().chain(&args.trajectory) {
+    for input in args
+        .implant_forces
+        .iter()
+        .chain(&args.trajectory)
+        .chain(&args.osim)
+    {
         outputs.input(input);
     }
     let dir = outputs.dir(args.out.as_deref())?;
     let stem = output::stem(&args.trial);
     let csv_path = outputs.file(dir.join(format!("{stem}_kinematics.csv")))?;
     let mot_path = outputs.file(dir.join(format!("{stem}_kinematics.mot")))?;
+    let ik_path = outputs.file(dir.join(format!("{stem}_ik.mot")))?;
+    let osim_model = match &args.osim {
+        Some(path) => Some(
+            genu_host::io::osim::read(path)
+                .with_context(|| format!("cannot read {}", path.display()))?,
+        ),
+        None => None,
+    };
     let segments_path = outputs.file(dir.join(format!("{stem}_segments.csv")))?;
     let residuals_path = outputs.file(dir.join(format!("{stem}_marker_residuals.csv")))?;
     let trial =
@@ -265,6 +238,44 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     let title = format!("{stem} genu kinematics");
     outputs.stage(&mot_path, |tmp| {
         mot.write_sto(tmp, &title, Time::First, Some(true))
+    })?;
+
+    // The same leg as OpenSim coordinates (gait2392's names, units and signs), for its tools.
+    let names = opensim_coordinates::coordinate_names(side);
+    let ik: Vec<[f64; opensim_coordinates::COORDINATES]> = k
+        .frames
+        .iter()
+        .map(|f| {
+            let pelvis = model.segment_frame(&f.q, 0);
+            match (pelvis, leg_angles(&model, &f.q)) {
+                (Ok(p), Ok(a)) if f.status.is_solved() => opensim_coordinates::coordinates(&p, &a),
+                _ => [f64::NAN; opensim_coordinates::COORDINATES],
+            }
+        })
+        .collect();
+    let mut ik_table =
+        Columns::new([("time", (0..total).map(|f| trial.frame_time_s(f)).collect())]);
+    let mut missing = Vec::new();
+    for (c, name) in names.iter().enumerate() {
+        if let Some(osim) = &osim_model
+            && osim.coordinate(name).is_err()
+        {
+            missing.push(name.as_str());
+            continue;
+        }
+        ik_table.push(name.clone(), ik.iter().map(|x| x[c]).collect());
+    }
+    if let (Some(path), false) = (&args.osim, missing.is_empty()) {
+        eprintln!(
+            "note: {}: no coordinate {}: left out of {}",
+            path.display(),
+            missing.join(", "),
+            ik_path.display()
+        );
+    }
+    let title = format!("{stem} genu kinematics as OpenSim coordinates");
+    outputs.stage(&ik_path, |tmp| {
+        ik_table.write_sto(tmp, &title, Time::First, Some(true))
     })?;
 
     // Segment poses (SCS origin and quaternion, lab frame) and per-marker residuals.

@@ -108,22 +108,37 @@ fn quoted(label: &str) -> String {
     }
 }
 
-/// Writes the header and one row per frame.
-pub fn write_csv(mut out: impl Write, frames: &[FrameContact]) -> std::io::Result<()> {
-    writeln!(out, "{}", CSV_HEADER.join(","))?;
+/// The table of `frames` as the CSV has it: the labels (column `frame`), then every other
+/// column of [`CSV_HEADER`] with its values in the CSV's units (mm, mm²).
+pub fn columns(frames: &[FrameContact]) -> (Vec<String>, Vec<(&'static str, Vec<f64>)>) {
+    let labels = frames.iter().map(|f| f.label.clone()).collect();
+    let mut numbers: Vec<(&'static str, Vec<f64>)> = CSV_HEADER[1..]
+        .iter()
+        .map(|name| (*name, Vec::with_capacity(frames.len())))
+        .collect();
     for f in frames {
-        write!(out, "{},{:.6}", quoted(&f.label), f.flexion_deg)?;
+        let mut row = vec![f.flexion_deg];
         for c in Compartment::ALL {
             let k = f.compartment(c);
-            for v in k.tibia_m.iter().chain(&k.femur_m) {
-                write!(out, ",{:.6}", v * MM_PER_M)?;
-            }
-            write!(
-                out,
-                ",{:.6},{:.6}",
-                k.min_distance_m * MM_PER_M,
-                k.area_m2 * MM2_PER_M2
-            )?;
+            row.extend(k.tibia_m.iter().chain(&k.femur_m).map(|v| v * MM_PER_M));
+            row.push(k.min_distance_m * MM_PER_M);
+            row.push(k.area_m2 * MM2_PER_M2);
+        }
+        for ((_, column), v) in numbers.iter_mut().zip(row) {
+            column.push(v);
+        }
+    }
+    (labels, numbers)
+}
+
+/// Writes the header and one row per frame ([`columns`], every number as `{:.6}`).
+pub fn write_csv(mut out: impl Write, frames: &[FrameContact]) -> std::io::Result<()> {
+    writeln!(out, "{}", CSV_HEADER.join(","))?;
+    let (labels, numbers) = columns(frames);
+    for (k, label) in labels.iter().enumerate() {
+        write!(out, "{}", quoted(label))?;
+        for (_, column) in &numbers {
+            write!(out, ",{:.6}", column[k])?;
         }
         writeln!(out)?;
     }

@@ -485,6 +485,73 @@ pub struct ForcesRun {
     pub contact: ContactForces,
 }
 
+/// The columns of a run's forces table ([`ForcesRun::forces_table`]; `genu forces`'
+/// `<stem>_forces.csv`, stable: users' scripts read them by name): every one a number but the
+/// last, `status`, a word.
+pub const FORCES_COLUMNS: [&str; 12] = [
+    "time_s",
+    "stance_pct",
+    "medial_n",
+    "lateral_n",
+    "total_n",
+    "medial_bw",
+    "lateral_bw",
+    "total_bw",
+    "mr",
+    "kam_nm",
+    "kfm_nm",
+    "status",
+];
+
+/// A run's forces, one row per stance frame: a column of numbers per [`FORCES_COLUMNS`] but
+/// the last, and the frames' status words (`solved`, or the failure's). A failed frame has NaN
+/// forces and ratio; its knee moments are the inverse dynamics' all the same.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForcesTable {
+    /// `(name, values)` in the order of [`FORCES_COLUMNS`].
+    pub numbers: Vec<(&'static str, Vec<f64>)>,
+    /// The last column, `status`.
+    pub status: Vec<&'static str>,
+}
+
+impl ForcesRun {
+    /// The forces table of this run for a subject of `mass_kg` (the body weights).
+    pub fn forces_table(&self, mass_kg: f64) -> ForcesTable {
+        let bw = crate::io::implant::body_weight_n(mass_kg);
+        let frames = &self.contact.frames;
+        let nan = f64::NAN;
+        let mut rows: Vec<[f64; 11]> = Vec::with_capacity(frames.len());
+        let mut status = Vec::with_capacity(frames.len());
+        for f in frames {
+            let loads = &self.trial.dynamics.frames[f.frame].loads;
+            let (m, l, t, mr, st) = match &f.outcome {
+                Ok(s) => (s.medial_n, s.lateral_n, s.total_n(), s.mr(), "solved"),
+                Err(e) => (nan, nan, nan, nan, e.status()),
+            };
+            rows.push([
+                f.time_s,
+                f.stance_pct,
+                m,
+                l,
+                t,
+                m / bw,
+                l / bw,
+                t / bw,
+                mr,
+                loads.kam_nm,
+                loads.kfm_nm,
+            ]);
+            status.push(st);
+        }
+        let numbers = FORCES_COLUMNS[..FORCES_COLUMNS.len() - 1]
+            .iter()
+            .enumerate()
+            .map(|(k, name)| (*name, rows.iter().map(|r| r[k]).collect()))
+            .collect();
+        ForcesTable { numbers, status }
+    }
+}
+
 /// The whole pipeline on the C3D at `path` ([`run_trial`], then the muscles of `osim` on the
 /// leg's reference pose, [`Leg::from_markers`], then [`contact_forces`]). A unit that cannot be
 /// built is left out and reported; `progress(stage, done)` with stage 0 for the kinematics

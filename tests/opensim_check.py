@@ -1,0 +1,114 @@
+"""OpenSim accepts genu's kinematics: gait2392 driven by `genu kinematics`' `<stem>_ik.mot`.
+
+Runs where OpenSim's Python package is installed (``pip install opensim``: the 4.6 wheel
+installs from PyPI on Linux x86_64 and CPython 3.11). Not part of `.ci/run`:
+
+    cargo build --release -p genu-host --bin genu
+    python3 -m venv /tmp/osim && /tmp/osim/bin/pip install opensim numpy
+    /tmp/osim/bin/python tests/opensim_check.py [TRIAL.c3d]
+
+1. runs ``genu kinematics`` on the trial (default: JW og3 of the data directory) into a
+   temporary directory;
+2. loads gait2392 (``gait2392/gait2392_thelen2003muscle.osim``) with OpenSim and checks that
+   every column of ``<stem>_ik.mot`` names one of its coordinates, and that the header says
+   degrees;
+3. drives the model through every frame (OpenSim's own reading of the file, coordinates set
+   and the model realised to positions: the knee's spline-driven translations included) and
+   checks gait2392's knee flexes the way genu's does (``knee_angle_r`` the negative of genu's
+   flexion, the deepest flexion in swing);
+4. runs OpenSim's InverseDynamicsTool on the motion, which must succeed and write its
+   generalised forces (``knee_angle_r_moment``, ...).
+
+Not done here (issue 19's acceptance asks for it): comparing OpenSim's knee moment with genu's
+over stance within 0.1 N·m/kg needs the trial's ground reaction as OpenSim external loads and
+a gait2392 scaled to the subject, which genu does not write yet; without them the tool's
+moments are those of the generic model with no ground reaction (step 4 checks only that
+OpenSim runs it).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import opensim as osim
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = Path(os.environ.get("GENU_DATA") or REPO.parent / "shared" / "data")
+GENU = Path(os.environ.get("GENU_BIN") or REPO / "target" / "release" / "genu")
+
+
+def main() -> int:
+    trial = Path(sys.argv[1]) if len(sys.argv) > 1 else DATA / "gc4-jw" / "jw_ngait_og3.c3d"
+    model_path = DATA / "gait2392" / "gait2392_thelen2003muscle.osim"
+    for p in (trial, model_path, GENU):
+        if not p.exists():
+            print(f"missing: {p}")
+            return 2
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([str(GENU), "kinematics", str(trial), "--out", tmp], check=True,
+                       stdout=subprocess.DEVNULL)
+        mot = Path(tmp) / f"{trial.stem}_ik.mot"
+
+        model = osim.Model(str(model_path))
+        state = model.initSystem()
+        coordinates = {model.getCoordinateSet().get(i).getName()
+                       for i in range(model.getCoordinateSet().getSize())}
+
+        table = osim.TimeSeriesTable(str(mot))
+        labels = list(table.getColumnLabels())
+        unknown = [c for c in labels if c not in coordinates]
+        assert not unknown, f"columns that are not gait2392 coordinates: {unknown}"
+        assert table.getTableMetaDataAsString("inDegrees") == "yes"
+        print(f"{mot.name}: {len(labels)} columns, every one a gait2392 coordinate: {labels}")
+
+        times = np.array(table.getIndependentColumn())
+        values = {c: table.getDependentColumn(c).to_numpy() for c in labels}
+        solved = np.all(np.isfinite(np.column_stack(list(values.values()))), axis=1)
+        knee_r = []
+        cs = model.getCoordinateSet()
+        for k in np.flatnonzero(solved):
+            for c in labels:
+                coord = cs.get(c)
+                v = values[c][k]
+                if coord.getMotionType() == 1:  # rotational: degrees in the file
+                    v = np.radians(v)
+                coord.setValue(state, float(v), False)
+            model.assemble(state)
+            model.realizePosition(state)
+            knee_r.append(cs.get("knee_angle_r").getValue(state))
+        knee_r = np.degrees(knee_r)
+        genu_knee = values["knee_angle_r"][solved]
+        worst = np.max(np.abs(knee_r - genu_knee))
+        print(f"driven through {solved.sum()}/{len(times)} frames; knee_angle_r as OpenSim holds "
+              f"it vs the file: worst {worst:.2e}°; deepest {knee_r.min():.1f}°")
+        assert worst < 1e-6 and knee_r.min() < -40.0
+
+        # OpenSim's inverse dynamics on the motion (solved frames only, no external loads).
+        first, last = times[solved][0], times[solved][-1]
+        idt = osim.InverseDynamicsTool()
+        idt.setModel(model)
+        idt.setCoordinatesFileName(str(mot))
+        idt.setLowpassCutoffFrequency(6.0)
+        idt.setStartTime(float(first))
+        idt.setEndTime(float(last))
+        idt.setResultsDir(tmp)
+        idt.setOutputGenForceFileName("id.sto")
+        excluded = osim.ArrayStr()
+        excluded.append("Muscles")
+        idt.setExcludedForces(excluded)
+        assert idt.run(), "OpenSim's InverseDynamicsTool failed"
+        result = osim.TimeSeriesTable(str(Path(tmp) / "id.sto"))
+        moment = result.getDependentColumn("knee_angle_r_moment").to_numpy()
+        print(f"InverseDynamicsTool: {result.getNumRows()} rows, knee_angle_r_moment "
+              f"{moment.min():.1f}..{moment.max():.1f} N·m (generic model, no ground reaction)")
+    print("opensim_check: OK")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
