@@ -23,6 +23,9 @@
 //!   projection on the constraint null space).
 //! - [`external`]: external wrenches (the ground reaction at the centre of pressure with its free
 //!   moment) as generalised forces on a segment's natural coordinates.
+//! - [`orthosis`]: an unloader (valgus) knee brace (`brace.toml`) as three-point-bending strap
+//!   and pad forces on the thigh and the shank, for the inverse dynamics and the static
+//!   optimisation.
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
 //! - [`newton_euler`]: classical inverse dynamics from the ground up and the knee's external
@@ -87,6 +90,7 @@ pub mod mko;
 pub mod model;
 pub mod muscle;
 pub mod newton_euler;
+pub mod orthosis;
 pub mod reference;
 pub mod segment;
 pub mod segment_inertia;

@@ -166,12 +166,25 @@ pub fn knee_loads(
     gravity_m_s2: &Vector3<f64>,
     side: Side,
 ) -> Result<KneeLoads, MskError> {
-    let chain = chain_wrenches(&[*foot, *shank], ground, gravity_m_s2)?;
-    let knee = chain.last().copied().ok_or(MskError::LengthMismatch {
-        what: "segment chain",
-        found: 0,
-        expected: 2,
-    })?;
+    knee_loads_with(foot, shank, ground, &[], gravity_m_s2, side)
+}
+
+/// [`knee_loads`] with more external loads on the shank (`shank_external`, e.g. an orthosis's
+/// straps, [`super::orthosis`]), applied after the ankle's: with none, the same operations in
+/// the same order as [`knee_loads`].
+pub fn knee_loads_with(
+    foot: &SegmentMotion<'_>,
+    shank: &SegmentMotion<'_>,
+    ground: &[Wrench],
+    shank_external: &[Wrench],
+    gravity_m_s2: &Vector3<f64>,
+    side: Side,
+) -> Result<KneeLoads, MskError> {
+    let ankle = proximal_wrench(foot, ground, gravity_m_s2)?;
+    let mut distal = Vec::with_capacity(1 + shank_external.len());
+    distal.push(ankle.opposite());
+    distal.extend_from_slice(shank_external);
+    let knee = proximal_wrench(shank, &distal, gravity_m_s2)?;
     let rot: Matrix3<f64> = *shank.q.frame()?.rotation.to_rotation_matrix().matrix();
     let force_tibia_n = rot.transpose() * knee.force_n;
     let m = rot.transpose() * -knee.moment_nm;

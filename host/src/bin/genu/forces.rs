@@ -17,6 +17,7 @@ use genu_host::msk::forces::inverse_dynamics::{InverseDynamicsOptions, JW_BODY_M
 use genu_host::msk::gait::StanceCurve;
 use genu_host::msk::marker_set::MarkerSet;
 use genu_host::msk::newton_euler::KneeLoads;
+use genu_host::msk::orthosis::Orthosis;
 use genu_host::msk::segment_inertia::Sex;
 use genu_host::msk::static_opt::StaticOptConfig;
 use serde::Serialize;
@@ -451,10 +452,21 @@ struct ForcesSummary {
     kam_nm_max: f64,
     kfm_nm_max: f64,
     knee: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    orthosis: Option<OrthosisSummary>,
     stance_end_s: f64,
     stance_frames: usize,
     stance_plate: usize,
     stance_start_s: f64,
+}
+
+/// The orthosis of a `genu forces --orthosis` run.
+#[derive(Debug, Clone, Serialize)]
+struct OrthosisSummary {
+    /// The largest abduction moment of the brace over stance (N·m).
+    abduction_nm_max: f64,
+    /// The brace file.
+    file: String,
 }
 
 /// The arguments of `genu forces`.
@@ -478,9 +490,19 @@ pub struct ForcesArgs {
     /// Output directory (created if needed). Default: the current directory.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// An unloader knee orthosis worn on the leg (brace.toml: strap positions and the abduction
+    /// moment; genu_host::msk::orthosis): its straps load the thigh and the shank in the
+    /// inverse dynamics and the static optimisation.
+    #[arg(long, value_name = "TOML")]
+    orthosis: Option<PathBuf>,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     json: bool,
+}
+
+/// Reads `--orthosis` (the error names the file and the key).
+pub fn read_orthosis(path: &Path) -> Result<Orthosis> {
+    Ok(Orthosis::read(path)?)
 }
 
 /// The knee-load columns of `<stem>_knee_loads.csv` (one row per trial frame).
@@ -503,11 +525,15 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_TRIAL));
     let trial = read_trial(&trial_path)?;
-    let options = args
+    let mut options = args
         .model
         .options(&trial, is_default_trial(args.trial.as_deref()))?;
+    options.orthosis = args.orthosis.as_deref().map(read_orthosis).transpose()?;
     let mut outputs = Outputs::new(args.model.inputs());
     outputs.input(&trial_path);
+    if let Some(o) = &args.orthosis {
+        outputs.input(o);
+    }
     let dir = outputs.dir(args.out.as_deref())?;
     let stem = output::stem(&trial_path);
     let forces_paths = plan_forces(&mut outputs, &dir, &stem)?;
@@ -550,12 +576,21 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
             ]
         })
         .collect();
-    let loads = Columns::new(
+    let mut loads = Columns::new(
         KNEE_LOAD_COLUMNS
             .iter()
             .enumerate()
             .map(|(k, name)| (*name, rows.iter().map(|r| r[k]).collect())),
     );
+    if options.orthosis.is_some() {
+        loads.push(
+            "brace_abduction_nm",
+            d.frames
+                .iter()
+                .map(|f| f.brace.map_or(0.0, |b| b.abduction_nm))
+                .collect(),
+        );
+    }
     outputs.stage(&csv_path, |tmp| loads.write_csv(tmp, None))?;
     let title = format!("{stem} knee loads (genu forces)");
     outputs.stage(&sto_path, |tmp| {
@@ -607,6 +642,13 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         kam_nm_max: max(|l| l.kam_nm),
         kfm_nm_max: max(|l| l.kfm_nm),
         knee: args.knee.name(),
+        orthosis: options.orthosis.as_ref().map(|o| OrthosisSummary {
+            abduction_nm_max: d
+                .stance_frames()
+                .map(|f| f.brace.map_or(0.0, |b| b.abduction_nm))
+                .fold(0.0, f64::max),
+            file: o.source.display().to_string(),
+        }),
         stance_end_s: d.stance.end_s,
         stance_frames: d.stance_frames().count(),
         stance_plate: d.stance.plate + 1,
@@ -628,6 +670,12 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         "stance maxima: KAM {:.1} N·m, KFM {:.1} N·m, axial force {:.0} N",
         summary.kam_nm_max, summary.kfm_nm_max, summary.axial_force_n_max
     );
+    if let Some(o) = &summary.orthosis {
+        println!(
+            "orthosis {}: abduction moment up to {:.1} N·m over stance",
+            o.file, o.abduction_nm_max
+        );
+    }
     let c = &summary.contact;
     println!(
         "{} knee: {}/{} stance frames solved, max equilibrium residual {:.1e} N",

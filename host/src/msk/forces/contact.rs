@@ -11,7 +11,8 @@
 //! restricted to `Q_d`: `G` the Dumas, Chèze & Verriest 2007 generalised mass of the three
 //! segments ([`crate::msk::segment_inertia`], scaled to the body mass and the model's segment
 //! lengths), `P` their weight, `R` the stance plate's filtered ground reaction on the foot (the
-//! same wrench as the inverse dynamics), `L` the rows `Q_d` of the units' generalised lever arms
+//! same wrench as the inverse dynamics) and an orthosis's strap and pad forces on the thigh and
+//! shank ([`crate::msk::orthosis`], when one is worn), `L` the rows `Q_d` of the units' generalised lever arms
 //! (pieces that end on the pelvis pull on the thigh side only), and `K` the rows of the
 //! constraints that involve a dynamic segment, columns `Q_d`: hip (3), knee (5), ankle (4) and
 //! the rigid-body rows of the three segments (18), 30 in all ([`DYNAMIC_ROWS`]). `Q̈` is the
@@ -312,6 +313,18 @@ pub fn frame_inputs(
             external
                 .rows_mut(12 * (foot - DYNAMIC_SEGMENTS.start), 12)
                 .copy_from(&r);
+        }
+        if let Some(brace) = &f.brace {
+            let thigh = run.model.segment_index(SegmentKind::Thigh);
+            let shank = run.model.segment_index(SegmentKind::Shank);
+            for (segment, pair) in [(thigh, &brace.thigh), (shank, &brace.shank)] {
+                let rows = 12 * (segment - DYNAMIC_SEGMENTS.start);
+                for w in pair {
+                    let r = generalised_force(w, &segments[segment]).map_err(at(f.frame))?;
+                    let mut block = external.rows_mut(rows, 12);
+                    block += r;
+                }
+            }
         }
         let b = FrameInput::rhs(&g, &q_ddot, &p, &external);
         let lever_arms = muscles

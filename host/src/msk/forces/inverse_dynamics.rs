@@ -42,6 +42,7 @@ use crate::io::c3d::{C3dError, read_c3d};
 use crate::io::trial::{DEFAULT_COP_THRESHOLD_N, Trial};
 use crate::io::trial::{GroundReactionError, Wrench, filtered_ground_reaction};
 use crate::msk::MskError;
+use crate::msk::angles::leg_angles;
 use crate::msk::derivatives::{
     DEFAULT_CUTOFF_HZ, DerivativeConfig, DerivativeError, Derivatives, consistent_derivatives,
 };
@@ -50,7 +51,8 @@ use crate::msk::inertia::InertialParameters;
 use crate::msk::marker_set::MarkerSet;
 use crate::msk::mko::{FrameStatus, Kinematics, MkoError, MkoOptions, solve_trial};
 use crate::msk::model::{KneeModel, Model, ModelError};
-use crate::msk::newton_euler::{KneeLoads, SegmentMotion, knee_loads};
+use crate::msk::newton_euler::{KneeLoads, SegmentMotion, knee_loads_with};
+use crate::msk::orthosis::{BraceLoads, Orthosis, OrthosisError};
 use crate::msk::reference::SegmentKind;
 use crate::msk::segment::Q;
 use crate::msk::segment_inertia::{Sex, dumas2007};
@@ -63,7 +65,7 @@ pub const JW_BODY_MASS_KG: f64 = 66.7;
 pub const GRAVITY_LAB_M_S2: [f64; 3] = [0.0, 0.0, -crate::io::implant::GRAVITY_M_S2];
 
 /// The subject and the processing choices.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct InverseDynamicsOptions {
     /// Body mass (kg).
     pub body_mass_kg: f64,
@@ -75,6 +77,9 @@ pub struct InverseDynamicsOptions {
     pub cutoff_hz: Option<f64>,
     /// Plate normal force above which the foot is loaded (N).
     pub threshold_n: f64,
+    /// An unloader orthosis worn on the leg ([`crate::msk::orthosis`]): its straps load the
+    /// thigh and the shank at every frame. `None`: no brace.
+    pub orthosis: Option<Orthosis>,
 }
 
 impl InverseDynamicsOptions {
@@ -86,6 +91,7 @@ impl InverseDynamicsOptions {
             side: Side::Right,
             cutoff_hz: Some(DEFAULT_CUTOFF_HZ),
             threshold_n: DEFAULT_COP_THRESHOLD_N,
+            orthosis: None,
         }
     }
 }
@@ -198,6 +204,9 @@ pub enum ForcesError {
         /// Why.
         source: crate::msk::static_opt::StaticOptError,
     },
+    /// The orthosis does not fit the leg (a strap beyond its segment).
+    #[error(transparent)]
+    Orthosis(#[from] OrthosisError),
     /// Newton–Euler failed at a frame (degenerate coordinates).
     #[error("{}: frame {frame}: inverse dynamics: {source}", path.display())]
     Frame {
@@ -223,8 +232,11 @@ pub struct KneeFrame {
     pub in_stance: bool,
     /// The filtered ground reaction on the foot (lab), at stance frames.
     pub ground: Option<Wrench>,
-    /// Knee force and external moments (tibia SCS).
+    /// Knee force and external moments (tibia SCS), the orthosis's loads included.
     pub loads: KneeLoads,
+    /// The orthosis's loads on the thigh and the shank; `None` without a brace or where its
+    /// moment is 0.
+    pub brace: Option<BraceLoads>,
 }
 
 /// The inverse dynamics of a trial.
@@ -320,11 +332,15 @@ pub fn knee_inverse_dynamics(
         source,
     })?;
 
-    let (shank, foot) = (
+    let (thigh, shank, foot) = (
+        model.segment_index(SegmentKind::Thigh),
         model.segment_index(SegmentKind::Shank),
         model.segment_index(SegmentKind::Foot),
     );
     let params = model.parameters();
+    if let Some(o) = &options.orthosis {
+        o.check_segments(params[thigh].length_m(), params[shank].length_m())?;
+    }
     let inertia_of = |index: usize, kind: SegmentKind| {
         dumas2007(
             kind,
@@ -381,10 +397,37 @@ pub fn knee_inverse_dynamics(
             params: &params[shank],
             inertia: &shank_inertia,
         };
-        let loads = knee_loads(
+        let brace = match &options.orthosis {
+            Some(o) => {
+                let adduction_rad = if o.moment.needs_adduction() {
+                    let angles = leg_angles(model, qf).map_err(|e| match e {
+                        ModelError::Coordinates(m) => at(m),
+                        other => ForcesError::Model {
+                            path: path(),
+                            source: other,
+                        },
+                    })?;
+                    angles.knee.adduction_deg.to_radians()
+                } else {
+                    0.0
+                };
+                let moment = o
+                    .moment
+                    .at(kinematics.frames[frame].knee_flexion_rad, adduction_rad);
+                o.loads(&segment(qf, thigh)?, &qs, options.side, moment)
+                    .map_err(at)?
+            }
+            None => None,
+        };
+        let shank_external: &[Wrench] = match &brace {
+            Some(b) => &b.shank,
+            None => &[],
+        };
+        let loads = knee_loads_with(
             &foot_motion,
             &shank_motion,
             ground.as_slice(),
+            shank_external,
             &gravity,
             options.side,
         )
@@ -396,6 +439,7 @@ pub fn knee_inverse_dynamics(
             in_stance,
             ground,
             loads,
+            brace,
         });
     }
     Ok(KneeInverseDynamics {
