@@ -53,6 +53,8 @@
 //!   ground reaction, Newton–Euler up to the knee) and contact forces (the static optimisation
 //!   of every stance frame with the gait2392 muscles; [`static_opt`]: per frame, with Lagrange
 //!   multipliers, clarabel).
+//! - [`regression`]: the group analysis's multiple linear regression (OLS, standard errors,
+//!   Student-t p-values, adjusted R², VIF).
 //! - [`gait`]: curves over 0–100 % stance, pk1/pk2 and impulses; [`validate`]: RMSE (N, BW), R²
 //!   and peak errors between a predicted and a measured curve.
 //!
@@ -92,6 +94,7 @@ pub mod muscle;
 pub mod newton_euler;
 pub mod orthosis;
 pub mod reference;
+pub mod regression;
 pub mod segment;
 pub mod segment_inertia;
 pub mod stance;

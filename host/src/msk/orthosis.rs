@@ -416,15 +416,18 @@ mod tests {
         let table = "thigh-strap-m = 0.2\nshank-strap-m = 0.2\n[moment]\nkind = \"flexion-table\"\n\
                      flexion-deg = [0.0, 60.0]\nabduction-nm = [10.0, 4.0]\n";
         let m = read(table).unwrap().moment;
-        assert_eq!(m.at(-0.1, 0.0), 10.0);
+        assert!((m.at(-0.1, 0.0) - 10.0).abs() < 1e-12);
         assert!((m.at(30f64.to_radians(), 0.0) - 7.0).abs() < 1e-12);
-        assert_eq!(m.at(2.0, 0.0), 4.0);
+        assert!((m.at(2.0, 0.0) - 4.0).abs() < 1e-12);
         let spring = "thigh-strap-m = 0.2\nshank-strap-m = 0.2\n[moment]\nkind = \"stiffness\"\n\
                       stiffness-nm-per-deg = 2.0\nslack-adduction-deg = -3.0\n";
         let m = read(spring).unwrap().moment;
         assert!(m.needs_adduction());
         assert!((m.at(0.0, 2f64.to_radians()) - 10.0).abs() < 1e-12);
-        assert_eq!(m.at(0.0, -5f64.to_radians()), 0.0);
+        assert!(
+            m.at(0.0, -5f64.to_radians()).abs() < 1e-300,
+            "slack straps push nothing"
+        );
     }
 
     /// A segment of length `length_m` with its SCS at `pose`.
