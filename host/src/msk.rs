@@ -23,6 +23,9 @@
 //!   projection on the constraint null space).
 //! - [`external`]: external wrenches (the ground reaction at the centre of pressure with its free
 //!   moment) as generalised forces on a segment's natural coordinates.
+//! - [`orthosis`]: an unloader (valgus) knee brace (`brace.toml`) as three-point-bending strap
+//!   and pad forces on the thigh and the shank, for the inverse dynamics and the static
+//!   optimisation.
 //! - [`joint_centre`]: joint centres and axes from markers alone (cluster poses, SCoRE, SARA,
 //!   the Harrington hip regression, malleoli and epicondyle midpoints).
 //! - [`newton_euler`]: classical inverse dynamics from the ground up and the knee's external
@@ -53,6 +56,8 @@
 //!   ground reaction, Newton–Euler up to the knee) and contact forces (the static optimisation
 //!   of every stance frame with the gait2392 muscles; [`static_opt`]: per frame, with Lagrange
 //!   multipliers, clarabel).
+//! - [`regression`]: the group analysis's multiple linear regression (OLS, standard errors,
+//!   Student-t p-values, adjusted R², VIF).
 //! - [`gait`]: curves over 0–100 % stance, pk1/pk2 and impulses; [`validate`]: RMSE (N, BW), R²
 //!   and peak errors between a predicted and a measured curve.
 //!
@@ -93,7 +98,9 @@ pub mod model;
 pub mod muscle;
 pub mod newton_euler;
 pub mod opensim_coordinates;
+pub mod orthosis;
 pub mod reference;
+pub mod regression;
 pub mod segment;
 pub mod segment_inertia;
 pub mod stance;
