@@ -77,6 +77,7 @@ fn bench(c: &mut Criterion) {
                 objective: Objective::Activations,
                 upper_bound: true,
                 weights: Weights::ACTIVATIONS,
+                ..StaticOptConfig::default()
             },
         ),
     ] {

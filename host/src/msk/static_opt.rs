@@ -1,5 +1,5 @@
-//! Static optimisation with Lagrange multipliers, frame by frame, solved by clarabel
-//! (Moissenet, Chèze & Dumas 2014).
+//! Static optimisation with Lagrange multipliers, frame by frame, solved by genu's own solver or
+//! by clarabel //! (Moissenet, Chèze & Dumas 2014).
 //!
 //! # Problem of one frame
 //! Unknowns `X = (F, λ)`: the musculotendon forces `F` (N, one per unit) and the multipliers `λ`
@@ -40,10 +40,20 @@
 //! activations objective (weights ~1e-7 per N²) left equilibrium residuals of 5e-3 N; scaled,
 //! every variable and row is O(1). Results are returned unscaled.
 //!
-//! clarabel with `verbose = false`, presolve off and structural zeros kept, tolerances
-//! [`SOLVER_TOL`]. [`StaticOptimisation`] keeps one solver and updates `A` and `b` per frame
-//! (`P`, `q` and the cones do not change). A frame that does not solve gets a
-//! [`FrameError`] with its number; the next frames are solved as usual. Nothing is filled in.
+//! [`Solver::Genu`] (the default, [`dual`]): the zero-weight multipliers eliminated by a QR of
+//! their columns, then genu-core's semi-smooth Newton method on the dual (the device's
+//! `DualNewton`, in f64) on the weighted variables, warm-started from the previous frame, with
+//! one step of primal refinement. A frame is its result only when the full equalities hold to
+//! 1e-6 N with every bound exact; a frame it cannot certify (infeasible, not converged, a
+//! structure it does not hold) goes to clarabel, whose status stands, so nothing infeasible is
+//! reported solved. [`FrameSolution::solver`] says which solved the frame.
+//!
+//! [`Solver::Clarabel`] (the reference, `--solver clarabel`): clarabel with `verbose = false`,
+//! presolve off and structural zeros kept, tolerances [`SOLVER_TOL`]. [`StaticOptimisation`]
+//! keeps one solver and updates `A` and `b` per frame (`P`, `q` and the cones do not change).
+//!
+//! A frame that does not solve gets a [`FrameError`] with its number; the next frames are
+//! solved as usual. Nothing is filled in.
 
 use std::path::Path;
 
@@ -147,6 +157,30 @@ impl FrameFailure {
     }
 }
 
+/// Which solver the static optimisation uses (TOML key `solver`, CLI `--solver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Solver {
+    /// genu's own: the zero-weight multipliers eliminated, then genu-core's dual Newton
+    /// method in f64, warm-started frame to frame ([`dual`]); a frame it cannot certify is
+    /// handed to clarabel.
+    #[default]
+    Genu,
+    /// clarabel's interior-point method on every frame (the reference).
+    Clarabel,
+}
+
+impl Solver {
+    /// The solver's name in outputs (`genu`, `clarabel`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Genu => "genu",
+            Self::Clarabel => "clarabel",
+        }
+    }
+}
+
 /// The objective's muscle term.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -217,6 +251,7 @@ impl Weights {
 /// ```toml
 /// objective = "forces"        # or "activations"
 /// upper-bound = false         # F ≤ F_max
+/// solver = "genu"             # or "clarabel"
 /// [weights]                   # defaults depend on the objective (module docs)
 /// muscle = 1.0
 /// knee-normal = 2.0
@@ -229,6 +264,8 @@ pub struct StaticOptConfig {
     pub upper_bound: bool,
     /// The weights.
     pub weights: Weights,
+    /// The solver.
+    pub solver: Solver,
 }
 
 impl Default for StaticOptConfig {
@@ -237,6 +274,7 @@ impl Default for StaticOptConfig {
             objective: Objective::Forces,
             upper_bound: false,
             weights: Weights::MOISSENET_2014,
+            solver: Solver::Genu,
         }
     }
 }
@@ -248,6 +286,7 @@ struct ConfigFile {
     objective: Option<Objective>,
     upper_bound: Option<bool>,
     weights: Option<WeightsFile>,
+    solver: Option<Solver>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -293,6 +332,7 @@ impl StaticOptConfig {
             objective,
             upper_bound: file.upper_bound.unwrap_or(false),
             weights: w,
+            solver: file.solver.unwrap_or_default(),
         };
         config.check().map_err(|e| err(e.to_string()))?;
         Ok(config)
@@ -397,17 +437,27 @@ pub struct FrameSolution {
     pub multipliers: DVector<f64>,
     /// `max |L F − Kᵀ λ − b|` (N, generalised forces).
     pub equilibrium_residual: f64,
-    /// Interior-point iterations.
+    /// Iterations of the solver that solved the frame (dual Newton steps or interior-point
+    /// iterations).
     pub iterations: u32,
+    /// The solver that solved the frame ([`Solver::Genu`] hands a frame it cannot certify to
+    /// clarabel).
+    pub solver: Solver,
 }
 
-/// The static optimisation of a trial: one clarabel solver, updated frame by frame.
+/// The static optimisation of a trial: genu's solver ([`dual`], when the configuration asks
+/// for it and the structure fits) and one clarabel solver, both updated frame by frame.
 pub struct StaticOptimisation {
     config: StaticOptConfig,
     max_force_n: Vec<f64>,
     rows: Vec<MultiplierRow>,
     coordinates: usize,
+    /// genu's solver, `None` for [`Solver::Clarabel`] or a structure it does not hold.
+    dual: Option<dual::DualSolver>,
+    /// clarabel, set up at the first frame it solves.
     solver: Option<DefaultSolver<f64>>,
+    /// clarabel's gap and feasibility tolerances ([`SOLVER_TOL`] unless set).
+    clarabel_tol: f64,
     /// Rows of `A` after the equalities: (variable, coefficient) of each bound row.
     bound_rows: Vec<(usize, f64, f64)>,
 }
@@ -464,14 +514,68 @@ impl StaticOptimisation {
             }
         }
         bound_rows.sort_by_key(|&(j, _, _)| j);
-        Ok(Self {
+        let mut so = Self {
             config,
             max_force_n: max_force_n.to_vec(),
             rows: rows.to_vec(),
             coordinates,
+            dual: None,
             solver: None,
+            clarabel_tol: SOLVER_TOL,
             bound_rows,
-        })
+        };
+        if config.solver == Solver::Genu {
+            let (lower, upper) = so.scaled_bounds();
+            so.dual = dual::DualSolver::new(&so.scaled_weights(), &lower, &upper, coordinates);
+        }
+        Ok(so)
+    }
+
+    /// Sets clarabel's gap and feasibility tolerances (default [`SOLVER_TOL`]); the next frame
+    /// clarabel solves sets it up anew. A tighter reference than the default: near an active
+    /// bound the interior-point iterate stays about `√tol` of the scale inside it (0.015 N on
+    /// a muscle of the squat at 1e-10), which a comparison at 1e-6 must not mistake for the
+    /// other solver's error.
+    pub fn set_clarabel_tolerance(&mut self, tol: f64) -> Result<(), StaticOptError> {
+        if !(tol.is_finite() && tol > 0.0) {
+            return Err(StaticOptError::BadValue {
+                what: "clarabel tolerance".to_string(),
+                value: tol,
+            });
+        }
+        self.clarabel_tol = tol;
+        self.solver = None;
+        Ok(())
+    }
+
+    /// The solver's objective diagonal: `W D²` over its largest entry (module docs).
+    fn scaled_weights(&self) -> Vec<f64> {
+        let mut w: Vec<f64> = self
+            .weights()
+            .iter()
+            .zip(self.scales())
+            .map(|(w, d)| w * d * d)
+            .collect();
+        let top = w.iter().copied().fold(0.0, f64::max);
+        w.iter_mut().for_each(|x| *x /= top);
+        w
+    }
+
+    /// The bound rows as simple bounds on the solver's variables (`±∞` where absent).
+    fn scaled_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let nv = self.max_force_n.len() + self.rows.len();
+        let d = self.scales();
+        let mut lower = vec![f64::NEG_INFINITY; nv];
+        let mut upper = vec![f64::INFINITY; nv];
+        for &(j, coef, c) in &self.bound_rows {
+            let limit = c / d[j] / coef;
+            if coef > 0.0 {
+                upper[j] = upper[j].min(limit);
+            } else {
+                lower[j] = lower[j].max(limit);
+            }
+        }
+        (lower, upper)
     }
 
     /// The diagonal of `W` (module docs).
@@ -536,8 +640,41 @@ impl StaticOptimisation {
             }
             .into());
         }
-        let (a, b) = self.constraint_data(input);
         let scales = DVector::from_vec(self.scales());
+        let genu = self.dual.as_mut().and_then(|dual| {
+            let (a, b) = dense_data(input, &scales, m);
+            dual.solve(&a, &b)
+        });
+        let (x, iterations, solver) = match genu {
+            Some(s) => (s.x, s.iterations, Solver::Genu),
+            None => {
+                let (x, iterations) = self.solve_clarabel(frame, input)?;
+                (x, iterations, Solver::Clarabel)
+            }
+        };
+        let x = x.component_mul(&scales);
+        let forces_n = x.rows(0, m).into_owned();
+        let multipliers = x.rows(m, c).into_owned();
+        let residual =
+            &input.lever_arms * &forces_n - input.jacobian.transpose() * &multipliers - &input.b;
+        Ok(FrameSolution {
+            // Interior-point iterates approach F = 0 from inside: clip the last rounding.
+            forces_n: forces_n.map(|f| f.max(0.0)),
+            multipliers,
+            equilibrium_residual: residual.amax(),
+            iterations,
+            solver,
+        })
+    }
+
+    /// clarabel's solution of the frame: the scaled variables and the iterations.
+    fn solve_clarabel(
+        &mut self,
+        frame: usize,
+        input: &FrameInput,
+    ) -> Result<(DVector<f64>, u32), StaticOptError> {
+        let n = self.coordinates;
+        let (a, b) = self.constraint_data(input);
         let solver = match self.solver.as_mut() {
             Some(s) => {
                 let updated = s.update_A(&a.nzval).and_then(|()| s.update_b(&b));
@@ -552,15 +689,8 @@ impl StaticOptimisation {
                 s
             }
             None => {
-                let nv = m + c;
-                let mut w: Vec<f64> = self
-                    .weights()
-                    .iter()
-                    .zip(self.scales())
-                    .map(|(w, d)| w * d * d)
-                    .collect();
-                let top = w.iter().copied().fold(0.0, f64::max);
-                w.iter_mut().for_each(|x| *x /= top);
+                let w = self.scaled_weights();
+                let nv = w.len();
                 let p = CscMatrix::new(nv, nv, (0..=nv).collect(), (0..nv).collect(), w);
                 let mut cones = vec![SupportedConeT::ZeroConeT(n)];
                 if !self.bound_rows.is_empty() {
@@ -568,9 +698,9 @@ impl StaticOptimisation {
                 }
                 let settings = DefaultSettings {
                     verbose: false,
-                    tol_gap_abs: SOLVER_TOL,
-                    tol_gap_rel: SOLVER_TOL,
-                    tol_feas: SOLVER_TOL,
+                    tol_gap_abs: self.clarabel_tol,
+                    tol_gap_rel: self.clarabel_tol,
+                    tol_feas: self.clarabel_tol,
                     presolve_enable: false,
                     input_sparse_dropzeros: false,
                     ..DefaultSettings::default()
@@ -588,9 +718,9 @@ impl StaticOptimisation {
         solver.solve();
         let sol = &solver.solution;
         match sol.status {
-            SolverStatus::Solved => {}
+            SolverStatus::Solved => Ok((DVector::from_column_slice(&sol.x), sol.iterations)),
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                return Err(FrameError {
+                Err(FrameError {
                     kind: FrameFailure::Infeasible,
                     frame,
                     reason: format!(
@@ -598,29 +728,15 @@ impl StaticOptimisation {
                         sol.status
                     ),
                 }
-                .into());
+                .into())
             }
-            other => {
-                return Err(FrameError {
-                    kind: FrameFailure::NotConverged,
-                    frame,
-                    reason: format!("did not converge (clarabel: {other:?})"),
-                }
-                .into());
+            other => Err(FrameError {
+                kind: FrameFailure::NotConverged,
+                frame,
+                reason: format!("did not converge (clarabel: {other:?})"),
             }
+            .into()),
         }
-        let x = DVector::from_column_slice(&sol.x).component_mul(&scales);
-        let forces_n = x.rows(0, m).into_owned();
-        let multipliers = x.rows(m, c).into_owned();
-        let residual =
-            &input.lever_arms * &forces_n - input.jacobian.transpose() * &multipliers - &input.b;
-        Ok(FrameSolution {
-            // Interior-point iterates approach F = 0 from inside: clip the last rounding.
-            forces_n: forces_n.map(|f| f.max(0.0)),
-            multipliers,
-            equilibrium_residual: residual.amax(),
-            iterations: sol.iterations,
-        })
     }
 
     /// Solves every frame; a failed frame is an `Err` in its slot, the others go on.
@@ -676,5 +792,25 @@ impl StaticOptimisation {
     }
 }
 
+/// The scaled equalities `A x̃ = b` (dense, module docs): columns `L D / s` for the muscles
+/// and `−Kᵀ D / s` for the multipliers, `b / s`, with `s` = [`FORCE_SCALE_N`].
+fn dense_data(
+    input: &FrameInput,
+    scales: &DVector<f64>,
+    muscles: usize,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let n = input.b.len();
+    let a = DMatrix::from_fn(n, scales.len(), |i, j| {
+        let col = scales[j] / FORCE_SCALE_N;
+        if j < muscles {
+            input.lever_arms[(i, j)] * col
+        } else {
+            -input.jacobian[(j - muscles, i)] * col
+        }
+    });
+    (a, &input.b / FORCE_SCALE_N)
+}
+
+pub mod dual;
 #[cfg(test)]
 mod tests;

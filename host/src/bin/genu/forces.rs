@@ -18,7 +18,7 @@ use genu_host::msk::gait::StanceCurve;
 use genu_host::msk::marker_set::MarkerSet;
 use genu_host::msk::newton_euler::KneeLoads;
 use genu_host::msk::segment_inertia::Sex;
-use genu_host::msk::static_opt::StaticOptConfig;
+use genu_host::msk::static_opt::{Solver, StaticOptConfig};
 use serde::Serialize;
 
 use crate::exit::{Exit, fail};
@@ -77,6 +77,11 @@ pub struct ModelArgs {
     /// Moissenet et al. 2014, condition 2.
     #[arg(long, value_name = "TOML")]
     pub static_opt: Option<PathBuf>,
+    /// The static-optimisation solver: genu's own (dual Newton, a frame it cannot certify goes
+    /// to clarabel) or clarabel on every frame (the reference). Overrides the TOML's `solver`.
+    /// Default: genu.
+    #[arg(long, value_enum)]
+    pub solver: Option<Solver>,
 }
 
 impl ModelArgs {
@@ -110,10 +115,14 @@ impl ModelArgs {
 
     /// The static-optimisation settings.
     pub fn static_opt(&self) -> Result<StaticOptConfig> {
-        match &self.static_opt {
-            Some(p) => Ok(StaticOptConfig::read(p)?),
-            None => Ok(StaticOptConfig::default()),
+        let mut config = match &self.static_opt {
+            Some(p) => StaticOptConfig::read(p)?,
+            None => StaticOptConfig::default(),
+        };
+        if let Some(solver) = self.solver {
+            config.solver = solver;
         }
+        Ok(config)
     }
 
     /// The muscle model's path.

@@ -24,7 +24,7 @@ use genu_host::msk::forces::InverseDynamicsOptions;
 use genu_host::msk::forces::contact::{self, ForcesRun};
 use genu_host::msk::leg::Leg;
 use genu_host::msk::model::KneeModel;
-use genu_host::msk::static_opt::StaticOptConfig;
+use genu_host::msk::static_opt::{Solver, StaticOptConfig};
 use serde::Serialize;
 
 use crate::output::{self, Outputs};
@@ -105,6 +105,10 @@ pub struct ReduceArgs {
     /// forces on the trial (static optimisation, the default) or by max isometric force.
     #[arg(long, value_enum, default_value_t = Pooling::Force)]
     weighting: Pooling,
+    /// The full model's static-optimisation solver: genu's own (a frame it cannot certify goes
+    /// to clarabel) or clarabel on every frame (the reference).
+    #[arg(long, value_enum, default_value = "genu")]
+    solver: Solver,
     /// The group-force prior of the device objective, fitted to the full model's group forces
     /// on the trial: the constant and the knee load (default), or none
     /// (the objective ½Σ(f/f_max)², activations ≤ 1).
@@ -205,7 +209,10 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
             knee,
             &model,
             &options,
-            StaticOptConfig::default(),
+            StaticOptConfig {
+                solver: args.solver,
+                ..StaticOptConfig::default()
+            },
             |_, _| {},
         )?;
         let weighting = match args.weighting {

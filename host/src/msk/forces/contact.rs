@@ -177,7 +177,7 @@ pub struct ContactSolution {
     pub multiplier_forces_n: DVector<f64>,
     /// `max |L F − Kᵀ λ − b|` (N, generalised forces).
     pub equilibrium_residual: f64,
-    /// clarabel iterations.
+    /// Iterations of the static optimisation's solver.
     pub iterations: u32,
 }
 

@@ -311,6 +311,7 @@ fn static_optimisation_on_the_43_units_balances_a_forward_built_frame() {
             objective: crate::msk::static_opt::Objective::Activations,
             upper_bound: true,
             weights: crate::msk::static_opt::Weights::ACTIVATIONS,
+            ..StaticOptConfig::default()
         },
     ] {
         let mut so = StaticOptimisation::new(config, &fmax, &rows, 36).unwrap();

@@ -79,6 +79,7 @@ fn redundant_frame_matches_the_closed_form_weighted_least_norm() {
             other: 1e-6,
             ..Weights::ACTIVATIONS
         },
+        ..StaticOptConfig::default()
     };
     let mut so = StaticOptimisation::new(config, &fmax, &rows(c), n).unwrap();
     let w = DVector::from_vec(so.weights());
@@ -237,4 +238,137 @@ fn config_file_keys_are_checked() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("muscle"), "{e}");
+}
+
+/// Solves `frames` with genu's solver and with clarabel; asserts that genu's solved every
+/// frame itself and that the two agree to `1e-6` relative (of the largest force or
+/// multiplier), frame by frame; returns the largest relative difference.
+fn genu_matches_clarabel(
+    config: StaticOptConfig,
+    fmax: &[f64],
+    rows: &[MultiplierRow],
+    n: usize,
+    frames: &[FrameInput],
+) -> f64 {
+    let mut genu = StaticOptimisation::new(config, fmax, rows, n).unwrap();
+    let mut clarabel = StaticOptimisation::new(
+        StaticOptConfig {
+            solver: Solver::Clarabel,
+            ..config
+        },
+        fmax,
+        rows,
+        n,
+    )
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    for (i, f) in frames.iter().enumerate() {
+        let g = genu.solve_frame(i, f).unwrap();
+        let c = clarabel.solve_frame(i, f).unwrap();
+        assert_eq!((g.solver, c.solver), (Solver::Genu, Solver::Clarabel));
+        let scale = c.forces_n.amax().max(c.multipliers.amax());
+        let rel = (&g.forces_n - &c.forces_n)
+            .amax()
+            .max((&g.multipliers - &c.multipliers).amax())
+            / scale;
+        assert!(rel < 1e-6, "frame {i}: relative difference {rel:.2e}");
+        assert!(g.equilibrium_residual < 1e-6 && g.forces_n.iter().all(|&f| f >= 0.0));
+        worst = worst.max(rel);
+    }
+    worst
+}
+
+#[test]
+fn genu_solver_matches_clarabel_on_redundant_frames_with_active_bounds() {
+    // 36 coordinates, 43 muscles, 30 multipliers as in the leg: 17 zero-weight rigid rows, two
+    // bounded knee normals, the rest weighted. Random lever arms give many muscles at F = 0.
+    let mut rng = Rng(41);
+    let (n, m, c) = (36, 43, 30);
+    let fmax: Vec<f64> = (0..m).map(|_| rng.uniform(200.0, 3000.0)).collect();
+    let rows: Vec<MultiplierRow> = (0..c)
+        .map(|i| match i {
+            0..3 => MultiplierRow {
+                role: Role::Joint,
+                sign: -1.0,
+            },
+            4 | 7 => MultiplierRow {
+                role: Role::KneeNormal,
+                sign: -1.0,
+            },
+            3 | 5 | 6 => MultiplierRow {
+                role: Role::KneeTangential,
+                sign: -1.0,
+            },
+            8..11 => MultiplierRow {
+                role: Role::Joint,
+                sign: -1.0,
+            },
+            15 | 21 => MultiplierRow {
+                role: Role::BoneAxial,
+                sign: -0.8,
+            },
+            _ => MultiplierRow {
+                role: Role::Other,
+                sign: 1.0,
+            },
+        })
+        .collect();
+    let l0 = random_matrix(&mut rng, n, m) * 0.05;
+    let k0 = random_matrix(&mut rng, c, n);
+    let dl = random_matrix(&mut rng, n, m) * 0.002;
+    let dk = random_matrix(&mut rng, c, n) * 0.02;
+    let frames: Vec<FrameInput> = (0..30)
+        .map(|i| {
+            let t = i as f64;
+            let l = &l0 + &dl * t;
+            let k = &k0 + &dk * t;
+            // A feasible frame: some non-negative forces and compressive contacts balance it.
+            let f = DVector::from_fn(m, |j, _| fmax[j] * (0.2 + 0.1 * (t * 0.3 + j as f64).sin()));
+            let mut lambda = DVector::from_fn(c, |j, _| 300.0 * (t * 0.2 + j as f64).cos());
+            lambda[4] = -800.0 - 10.0 * t;
+            lambda[7] = -400.0 + 5.0 * t;
+            FrameInput {
+                b: &l * &f - k.transpose() * &lambda,
+                lever_arms: l,
+                jacobian: k,
+            }
+        })
+        .collect();
+    for config in [
+        StaticOptConfig::default(),
+        StaticOptConfig {
+            objective: Objective::Activations,
+            upper_bound: true,
+            weights: Weights::ACTIVATIONS,
+            ..StaticOptConfig::default()
+        },
+    ] {
+        let worst = genu_matches_clarabel(config, &fmax, &rows, n, &frames);
+        eprintln!(
+            "{:?}: genu − clarabel ≤ {worst:.2e} relative",
+            config.objective
+        );
+    }
+}
+
+#[test]
+fn genu_solver_hands_an_infeasible_frame_to_clarabel() {
+    // The unique balance needs a pushing muscle: genu's solver cannot certify it, clarabel
+    // reports it infeasible, never solved.
+    let mut rng = Rng(9);
+    let (n, m, c) = (8, 5, 3);
+    let mut so =
+        StaticOptimisation::new(StaticOptConfig::default(), &[3000.0; 5], &rows(c), n).unwrap();
+    let l = random_matrix(&mut rng, n, m);
+    let k = random_matrix(&mut rng, c, n);
+    let mut f = DVector::from_element(m, 400.0);
+    f[2] = -800.0;
+    let lambda = DVector::from_element(c, -100.0);
+    let input = FrameInput {
+        b: &l * &f - k.transpose() * &lambda,
+        lever_arms: l,
+        jacobian: k,
+    };
+    let e = so.solve_frame(0, &input).unwrap_err();
+    assert_eq!(e.status(), "infeasible", "{e}");
 }
