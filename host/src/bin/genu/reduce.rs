@@ -30,7 +30,7 @@ use genu_host::device::reduce::{self, DEFAULT_GROUPS as GROUP_SPECS, PriorTerms}
 use genu_host::msk::forces::InverseDynamicsOptions;
 use genu_host::msk::forces::contact::{self, ForcesRun};
 use genu_host::msk::model::KneeModel;
-use genu_host::msk::static_opt::StaticOptConfig;
+use genu_host::msk::static_opt::{Solver, StaticOptConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::output::{self, Outputs};
@@ -178,6 +178,10 @@ pub struct ReduceArgs {
     /// forces on the trial (static optimisation, the default) or by max isometric force.
     #[arg(long, value_enum, default_value_t = Pooling::Force)]
     weighting: Pooling,
+    /// The full model's static-optimisation solver: genu's own (a frame it cannot certify goes
+    /// to clarabel) or clarabel on every frame (the reference).
+    #[arg(long, value_enum, default_value = "genu")]
+    solver: Solver,
     /// The group-force prior of the device objective, fitted to the full model's group forces
     /// on the trial: the constant and the knee load (default), or none
     /// (the objective ½Σ(f/f_max)², activations ≤ 1).
@@ -407,7 +411,10 @@ pub fn run(args: &ReduceArgs) -> Result<()> {
             KneeModel::ContactPoints(trajectory),
             &model,
             &options,
-            StaticOptConfig::default(),
+            StaticOptConfig {
+                solver: args.solver,
+                ..StaticOptConfig::default()
+            },
             |s, done| {
                 if s != stage {
                     stage = s;
