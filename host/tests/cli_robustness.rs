@@ -414,11 +414,21 @@ fn forces_with_no_solved_frame_says_why_and_fails() {
         .output()
         .unwrap();
     assert_eq!(code(&run), Some(6), "{}", stderr(&run));
+    // Every one of the 87 stance frames is refused, each for a reason (with genu's solver
+    // most are solved with forces far beyond any muscle and refused as implausible, the rest
+    // infeasible; clarabel calls all of them infeasible): counted, none reported as solved.
     let err = stderr(&run);
-    assert!(
-        err.contains("no stance frame solved (87 frames: 87 "),
-        "{err}"
-    );
+    assert!(err.contains("no stance frame solved (87 frames: "), "{err}");
+    let counts = err
+        .split("no stance frame solved (87 frames: ")
+        .nth(1)
+        .and_then(|rest| rest.split(')').next())
+        .unwrap_or_default();
+    let total: u32 = counts
+        .split(", ")
+        .filter_map(|part| part.split(' ').next()?.parse::<u32>().ok())
+        .sum();
+    assert_eq!(total, 87, "{err}");
     assert!(!String::from_utf8_lossy(&run.stdout).contains("NaN"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
