@@ -629,3 +629,63 @@ fn contact_refuses_to_write_over_its_poses() {
     assert_eq!(code(&run), Some(4), "{}", stderr(&run));
     assert_eq!(std::fs::read(&poses).unwrap(), before);
 }
+
+/// `genu … | head -c 10`: a stdout whose reader is gone before genu prints (a pipe with its
+/// read end closed, so every write is EPIPE) is not a panic (on main: exit 101 and a
+/// backtrace). The job runs to its end, its files written, and exits with the job's code.
+#[test]
+fn a_closed_stdout_ends_quietly_and_the_job_still_writes() {
+    fn closed_stdout(cmd: &mut std::process::Command) -> std::process::Output {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        cmd.stdout(writer).output().unwrap()
+    }
+    let help = closed_stdout(genu().arg("--help"));
+    assert_eq!(code(&help), Some(0), "{}", stderr(&help));
+    assert_eq!(stderr(&help), "");
+    let Some(c3d) = genu_host::io::data::require("cli_robustness", "gc4-jw/jw_ngait_og3.c3d")
+    else {
+        return;
+    };
+    for args in [&["inspect", "--json"][..], &["inspect"][..]] {
+        let run = closed_stdout(genu().args(args).arg(&c3d));
+        assert_eq!(code(&run), Some(0), "{args:?}: {}", stderr(&run));
+        assert_eq!(stderr(&run), "", "{args:?}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = closed_stdout(genu().arg("forces").arg(&c3d).arg("--out").arg(dir.path()));
+    assert_eq!(code(&run), Some(0), "{}", stderr(&run));
+    assert!(!stderr(&run).contains("panicked"), "{}", stderr(&run));
+    let forces = std::fs::read_to_string(dir.path().join("jw_ngait_og3_forces.csv")).unwrap();
+    assert_eq!(
+        forces.lines().count(),
+        88,
+        "87 stance frames and the header"
+    );
+}
+
+/// A stdout that cannot be written for another reason (a full disk) fails a run that
+/// otherwise succeeded: exit 4 and the reason, not a panic.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_stdout_that_cannot_be_written_is_exit_4() {
+    let Some(c3d) = genu_host::io::data::require("cli_robustness", "gc4-jw/jw_ngait_og3.c3d")
+    else {
+        return;
+    };
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let run = genu()
+        .arg("inspect")
+        .arg(&c3d)
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_eq!(code(&run), Some(4), "{}", stderr(&run));
+    assert_eq!(
+        stderr(&run),
+        "genu: error: cannot write to standard output: No space left on device (os error 28)\n"
+    );
+}

@@ -42,7 +42,7 @@ pub fn run(args: &BenchQpArgs) -> Result<()> {
         .with_context(|| format!("bench-qp on {}", input.display()))?;
     bar.finish_and_clear();
     if seq.rejected > 0 {
-        eprintln!(
+        errln!(
             "genu: {} sample(s) of {} rejected by the estimator and left out",
             seq.rejected,
             input.display()
@@ -55,7 +55,7 @@ pub fn run(args: &BenchQpArgs) -> Result<()> {
     ];
     for (who, count) in unsolved {
         if count > 0 {
-            eprintln!(
+            errln!(
                 "genu: {who} did not solve {count} of {} QPs",
                 summary.samples
             );
@@ -64,7 +64,7 @@ pub fn run(args: &BenchQpArgs) -> Result<()> {
     if args.json {
         output::print_json(&summary)
     } else {
-        println!("{summary}");
+        outln!("{summary}");
         Ok(())
     }
 }

@@ -27,7 +27,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         outputs.file(out)?;
     }
     let comparison = compare::compare_files(&args.a, &args.b).context("cannot compare")?;
-    print!("{comparison}");
+    out!("{comparison}");
     if let Some(out) = &args.out {
         outputs.write(out, |w| comparison.write_csv(w))?;
     }

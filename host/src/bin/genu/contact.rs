@@ -90,7 +90,7 @@ pub fn run(args: &ContactArgs) -> Result<()> {
         unit,
     )?;
     for note in &knee.notes {
-        eprintln!("note: {note}");
+        errln!("note: {note}");
     }
     let (femur, tibia, poses) = (knee.femur, knee.tibia, knee.poses);
     let model = ContactModel::new(&femur, &tibia, &config).with_context(|| {
@@ -111,7 +111,7 @@ pub fn run(args: &ContactArgs) -> Result<()> {
             Err(err) => {
                 failed += 1;
                 bar.suspend(|| {
-                    eprintln!(
+                    errln!(
                         "genu: pose {} of {total} (label {:?}) skipped: {err}",
                         i + 1,
                         p.label
@@ -149,9 +149,9 @@ pub fn run(args: &ContactArgs) -> Result<()> {
         if args.json {
             output::print_json(&summary)?;
         } else {
-            println!("{} frames -> {}", frames.len(), args.out.display());
+            outln!("{} frames -> {}", frames.len(), args.out.display());
             for (name, s) in [("medial", summary.medial), ("lateral", summary.lateral)] {
-                println!(
+                outln!(
                     "{name:<8} min distance {:.2}..{:.2} mm, z {:.1}..{:.1} mm, AP excursion {:.1} mm",
                     s.min_distance_mm_min,
                     s.min_distance_mm_max,

@@ -120,9 +120,9 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         return output::print_json(&json);
     }
     let p = &report.peaks;
-    println!("stream: {}", inputs.stream_source);
-    println!("config: {}", inputs.config_source);
-    println!(
+    outln!("stream: {}", inputs.stream_source);
+    outln!("config: {}", inputs.config_source);
+    outln!(
         "device in the loop over a pty, {:.1} % of the sample frames corrupted: {} dropped, \
          {} bit-flipped, {} truncated, {} duplicated, {} delayed ({:.2} s)",
         args.corruption_percent,
@@ -133,12 +133,16 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         faults.delayed,
         report.wall.as_secs_f64()
     );
-    println!("{}", report.summary);
-    println!(
+    outln!("{}", report.summary);
+    outln!(
         "peak contact force ({} samples solved, body weight {:.1} N): medial {:.2} BW, \
          lateral {:.2} BW, total {:.2} BW",
-        report.solved, report.body_weight_n, p.peak_medial_bw, p.peak_lateral_bw, p.peak_total_bw
+        report.solved,
+        report.body_weight_n,
+        p.peak_medial_bw,
+        p.peak_lateral_bw,
+        p.peak_total_bw
     );
-    println!("-> {}\n-> {}", csv.display(), png.display());
+    outln!("-> {}\n-> {}", csv.display(), png.display());
     Ok(())
 }

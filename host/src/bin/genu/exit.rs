@@ -11,6 +11,9 @@
 //! | 7 | the device or the link failed: no answer in time, refused, or the device process died |
 //! | 101 | a panic (a bug in genu: please report it) |
 //!
+//! A stdout closed by its reader is not a failure, and one that cannot be written otherwise is
+//! 4 ([`crate::console`]).
+//!
 //! An error carries its code as a [`Failure`] anywhere in its chain; a device-link error
 //! ([`genu_host::device::link::LinkError`]) is code 7; anything else is bad input.
 

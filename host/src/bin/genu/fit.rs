@@ -36,8 +36,8 @@ pub fn run(args: &FitArgs) -> Result<()> {
     if args.json {
         output::print_json(&report)
     } else {
-        print!("{report}");
-        println!("-> {}", out.display());
+        out!("{report}");
+        outln!("-> {}", out.display());
         Ok(())
     }
 }

@@ -146,7 +146,7 @@ pub fn body_mass_kg(
         genu_host::msk::body_mass::body_mass_kg(given, allow_implausible, trial, default_trial)
             .map_err(crate::mass::mass_error)?;
     if let Some(note) = &mass.note {
-        eprintln!("note: {note}");
+        errln!("note: {note}");
     }
     Ok(mass.kg)
 }
@@ -197,14 +197,14 @@ pub fn run_pipeline(
     bar.finish_and_clear();
     crate::kinematics::warn_outliers(&path, &run.trial.trial, &run.trial.kinematics);
     for note in &run.trial.labels.notes {
-        eprintln!("note: {}: {note}", path.display());
+        errln!("note: {}: {note}", path.display());
     }
     for m in &run.leg.skipped {
-        eprintln!("warning: {name}: left out of the model: {m}");
+        errln!("warning: {name}: left out of the model: {m}");
     }
     for f in &run.contact.frames {
         if let Err(e) = &f.outcome {
-            eprintln!("warning: {name}: {}: {e}", path.display());
+            errln!("warning: {name}: {}: {e}", path.display());
         }
     }
     Ok(run)
@@ -593,7 +593,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         output::print_json(&summary)?;
         return partial(&forces);
     }
-    println!(
+    outln!(
         "{} frames, stance {:.3}-{:.3} s on plate {} ({} frames)",
         summary.frames,
         summary.stance_start_s,
@@ -601,25 +601,31 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         summary.stance_plate,
         summary.stance_frames
     );
-    println!(
+    outln!(
         "stance maxima: KAM {:.1} N·m, KFM {:.1} N·m, axial force {:.0} N",
-        summary.kam_nm_max, summary.kfm_nm_max, summary.axial_force_n_max
+        summary.kam_nm_max,
+        summary.kfm_nm_max,
+        summary.axial_force_n_max
     );
     if let Some(o) = &summary.orthosis {
-        println!(
+        outln!(
             "orthosis {}: abduction moment up to {:.1} N·m over stance",
-            o.file, o.abduction_nm_max
+            o.file,
+            o.abduction_nm_max
         );
     }
     let c = &summary.contact;
-    println!(
+    outln!(
         "{} knee: {}/{} stance frames solved, max equilibrium residual {:.1e} N",
-        summary.knee, c.frames_solved, c.frames, c.max_equilibrium_residual
+        summary.knee,
+        c.frames_solved,
+        c.frames,
+        c.max_equilibrium_residual
     );
     let peaks = c.peaks.map(|p| [p.medial, p.lateral, p.total]);
     for (k, name) in ["medial", "lateral", "total"].into_iter().enumerate() {
         let p = peaks.map(|p| p[k]);
-        println!(
+        outln!(
             "{name:>7}: pk1 {:.2} BW at {}%, pk2 {:.2} BW at {}%",
             p.map_or(f64::NAN, |p| p.pk1_bw),
             output::json_number(p.map(|p| p.pk1_pct)),
@@ -628,10 +634,10 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         );
     }
     for p in forces_paths.iter().chain([&csv_path, &sto_path]) {
-        println!("-> {}", p.display());
+        outln!("-> {}", p.display());
     }
     if let Some(s) = &args.stream {
-        println!("-> {}", s.display());
+        outln!("-> {}", s.display());
     }
     partial(&forces)
 }

@@ -66,7 +66,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     if args.json {
         output::print_json(&summary)
     } else {
-        print!("{summary}");
+        out!("{summary}");
         Ok(())
     }
 }

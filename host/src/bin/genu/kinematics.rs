@@ -110,7 +110,7 @@ pub fn warn_outliers(
             )
         })
         .collect();
-    eprintln!(
+    errln!(
         "warning: {}: {n} marker position(s) jumped faster than {} m/s and were left out of \
          their frames: {}{}",
         path.display(),
@@ -164,7 +164,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         .map_err(FromMarkersError::from)
         .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
     for note in &labels.notes {
-        eprintln!("note: {}: {note}", args.trial.display());
+        errln!("note: {}: {note}", args.trial.display());
     }
     let (pose, _) = reference_from_markers(&trial.markers, &labels, side)
         .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
@@ -266,7 +266,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         ik_table.push(name.clone(), ik.iter().map(|x| x[c]).collect());
     }
     if let (Some(path), false) = (&args.osim, missing.is_empty()) {
-        eprintln!(
+        errln!(
             "note: {}: no coordinate {}: left out of {}",
             path.display(),
             missing.join(", "),
@@ -360,7 +360,7 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         let span_deg = peak(&gon) - low(&gon);
         if span_deg < GONIOMETER_MIN_SPAN_DEG {
             // An absent (all-zero) or stuck goniometer: nothing to compare with.
-            eprintln!(
+            errln!(
                 "warning: {}: the goniometer (GON) is constant over the trial ({:.3}° span over \
                  {} rows, at {:.3}°): absent or stuck; no flexion comparison",
                 path.display(),
@@ -375,13 +375,13 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     }
     outputs.commit()?;
     if args.json {
-        println!("{}", serde_json::to_string(&summary)?);
+        outln!("{}", serde_json::to_string(&summary)?);
     } else {
-        eprintln!(
+        errln!(
             "genu: wrote {} and the .mot, segment poses and marker residuals",
             csv_path.display()
         );
-        eprintln!("{}", serde_json::to_string_pretty(&summary)?);
+        errln!("{}", serde_json::to_string_pretty(&summary)?);
     }
     Ok(())
 }

@@ -6,6 +6,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+#[macro_use]
+mod console;
+
 mod bench_qp;
 mod compare;
 mod contact;
@@ -105,10 +108,19 @@ fn main() -> ExitCode {
         Command::Register(args) => register::run(&args),
         Command::RegisterStudy(args) => register_study::run(&args),
     };
+    // A stdout that failed (other than closed by its reader: `console`) fails a run that
+    // otherwise succeeded.
+    let result = match (result, console::finish()) {
+        (Ok(()), Some(e)) => Err(exit::fail(
+            exit::Exit::Output,
+            format!("cannot write to standard output: {e}"),
+        )),
+        (result, _) => result,
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("genu: error: {}", exit::message(&err));
+            errln!("genu: error: {}", exit::message(&err));
             exit::code(&err).into()
         }
     }

@@ -335,7 +335,7 @@ impl Columns {
 
 /// Prints `value` on stdout as indented JSON (the `--json` of most subcommands).
 pub fn print_json<T: Serialize>(value: &T) -> Result<()> {
-    println!("{}", serde_json::to_string_pretty(value)?);
+    outln!("{}", serde_json::to_string_pretty(value)?);
     Ok(())
 }
 

@@ -556,12 +556,12 @@ fn side_name(side: Side) -> &'static str {
 }
 
 fn print_scores(title: &str, scores: &[TrialScore]) {
-    println!("{title}");
-    println!(
+    outln!("{title}");
+    outln!(
         "trial                    activity       frames  medial RMSE (BW)  lateral RMSE (BW)  outside calibration"
     );
     for s in scores {
-        println!(
+        outln!(
             "{:24} {:13} {:7}  {:16.3}  {:17.3}  {:19}",
             s.trial,
             s.activity,
@@ -582,7 +582,7 @@ fn print_text(
 ) {
     let reduction = &calibrated.reduction;
     let names: Vec<&str> = trials.iter().map(|t| t.name.as_str()).collect();
-    println!(
+    outln!(
         "reduced model of {} on {} ({} groups, 0–{}° in {} samples)",
         model_path.display(),
         names.join(", "),
@@ -593,14 +593,14 @@ fn print_text(
     let solved: usize = trials.iter().map(|t| t.full.frames_solved()).sum();
     let total: usize = trials.iter().map(|t| t.full.frames.len()).sum();
     if args.weighting == Pooling::Force {
-        println!(
+        outln!(
             "pooling: members weighted by their mean stance force in the full model \
              ({solved}/{total} stance frames solved); strength: pooled f_max"
         );
     } else {
-        println!("pooling: members weighted by max isometric force; strength: pooled f_max");
+        outln!("pooling: members weighted by max isometric force; strength: pooled f_max");
     }
-    println!(
+    outln!(
         "group                   f_max (N)  point rms/max (mm)  direction rms/max (°)  \
          moment arm rms/max (mm)  member weights"
     );
@@ -611,7 +611,7 @@ fn print_text(
             .zip(&g.weights)
             .map(|(m, w)| format!("{m} {w:.0}"))
             .collect();
-        println!(
+        outln!(
             "{:22} {:9.0}  {:7.2} {:7.2}      {:7.2} {:7.2}        {:7.2} {:7.2}      {}",
             g.name,
             g.f_max_n,
@@ -626,7 +626,7 @@ fn print_text(
     }
     match &calibrated.prior {
         Some(p) => {
-            println!(
+            outln!(
                 "group-force prior ({} terms, ridge {}) fitted to the full model's group forces on {} \
                  stance frames (in-sample); activations bounded by {}",
                 p.terms.label(),
@@ -634,11 +634,14 @@ fn print_text(
                 p.frames,
                 p.activation_max
             );
-            println!("group                   full mean (N)  prior rms (N)  prior R²");
+            outln!("group                   full mean (N)  prior rms (N)  prior R²");
             for f in &p.groups {
-                println!(
+                outln!(
                     "{:22} {:13.1}  {:13.1}  {:8.3}",
-                    f.name, f.mean_n, f.rms_n, f.r_squared
+                    f.name,
+                    f.mean_n,
+                    f.rms_n,
+                    f.r_squared
                 );
             }
             let fmt = |v: &[f32; LOAD_FEATURES]| {
@@ -647,14 +650,14 @@ fn print_text(
                     .collect::<Vec<_>>()
                     .join(", ")
             };
-            println!(
+            outln!(
                 "calibration range of the load features (F/W in BW, M/W in BW·m, x y z): \
                  min [{}], max [{}]",
                 fmt(&reduction.load_min),
                 fmt(&reduction.load_max)
             );
         }
-        None => println!("no group-force prior: objective ½Σ(f/f_max)², activations ≤ 1"),
+        None => outln!("no group-force prior: objective ½Σ(f/f_max)², activations ≤ 1"),
     }
     if let Some(e) = evaluation {
         print_scores(
@@ -662,12 +665,14 @@ fn print_text(
             &e.left_out,
         );
         if let Some(w) = e.worst() {
-            println!(
+            outln!(
                 "worst left out: {} (medial {:.3} BW, lateral {:.3} BW)",
-                w.trial, w.medial_rmse_bw, w.lateral_rmse_bw
+                w.trial,
+                w.medial_rmse_bw,
+                w.lateral_rmse_bw
             );
         }
         print_scores("in-sample (fitted on all trials):", &e.in_sample);
     }
-    println!("wrote {}", args.out.display());
+    outln!("wrote {}", args.out.display());
 }

@@ -50,11 +50,11 @@ pub fn run(args: &RegisterArgs) -> Result<()> {
     } else {
         print_table(&run);
         for path in run.written.iter().chain(&config.output.report) {
-            println!("-> {}", path.display());
+            outln!("-> {}", path.display());
         }
     }
     for f in &run.failures {
-        eprintln!("genu: {f}");
+        errln!("genu: {f}");
     }
     anyhow::ensure!(
         run.failures.is_empty(),
@@ -67,9 +67,12 @@ pub fn run(args: &RegisterArgs) -> Result<()> {
 /// Per posture and bone: the contour RMS (px, and mm in the worse view), the iterations and
 /// whether a direction is poorly constrained, then those directions.
 fn print_table(run: &squat::RegisterRun) {
-    println!(
+    outln!(
         "{:<12} {:>8} | {:>22} | {:>22}",
-        "posture", "flex °", "femur rms px (mm) it", "tibia rms px (mm) it"
+        "posture",
+        "flex °",
+        "femur rms px (mm) it",
+        "tibia rms px (mm) it"
     );
     let bone = |b: &squat::BoneResult| {
         let flag = if b.fit.conditioning.weak.is_empty() {
@@ -85,7 +88,7 @@ fn print_table(run: &squat::RegisterRun) {
         )
     };
     for p in &run.postures {
-        println!(
+        outln!(
             "{:<12} {:>8.1} | {:>22} | {:>22}",
             p.label,
             p.flexion_deg + 0.0, // -0.0 prints as 0.0
@@ -94,7 +97,7 @@ fn print_table(run: &squat::RegisterRun) {
         );
         for (name, b) in [("femur", &p.femur), ("tibia", &p.tibia)] {
             for w in &b.fit.conditioning.weak {
-                println!("    {name}: poorly constrained: {}", w.description);
+                outln!("    {name}: poorly constrained: {}", w.description);
             }
         }
     }

@@ -47,7 +47,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     if let Some(dir) = &args.example {
         let config = example::write_example(&data, dir, &example::EXAMPLE_FLEXION_DEG)
             .with_context(|| format!("cannot write the example into {}", dir.display()))?;
-        println!(
+        outln!(
             "-> {}\nrun: genu register --config {}",
             config.display(),
             config.display()
@@ -105,13 +105,13 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     if args.json {
         output::print_json(&result)?;
     } else {
-        print!("{result}");
+        out!("{result}");
         for path in [&table, &plot, &trials] {
-            println!("-> {}", path.display());
+            outln!("-> {}", path.display());
         }
     }
     for f in &result.failures {
-        eprintln!("genu: {f}");
+        errln!("genu: {f}");
     }
     Ok(())
 }

@@ -123,9 +123,9 @@ pub fn run(args: &StreamArgs) -> Result<()> {
     if args.json {
         output::print_json(&summary)?;
     } else {
-        println!("{summary}");
+        outln!("{summary}");
         if let Some(out) = &args.out {
-            println!("-> {}", out.display());
+            outln!("-> {}", out.display());
         }
     }
     let failed = summary.not_solved();

@@ -209,7 +209,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     if args.model.side == genu_host::Side::Left {
         // An implant CSV does not say which knee it instruments; the shared data's (JW's, DM's)
         // are right knees (data README), so a left leg against one is most likely a mistake.
-        eprintln!(
+        errln!(
             "warning: --side left: {} holds one instrumented knee's forces and does not say              which; the Grand Challenge implants (JW, DM) are right knees, so make sure this              one is a left knee",
             implant_path.display()
         );
@@ -290,7 +290,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
                 let scored = on_solved_frames(&forces, &measured, mass_kg);
                 let entry = match &scored {
                     Some((a, n)) => {
-                        eprintln!(
+                        errln!(
                             "warning: {name}: {solved}/{frames} stance frames solved ({e}): \
                              RMSE and R² over the {n} solved frames only, no peaks"
                         );
@@ -302,7 +302,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
                         ModelJson::new(&c, Some(a)).scored(*n, "solved_frames")
                     }
                     None => {
-                        eprintln!(
+                        errln!(
                             "warning: {name}: no agreement: {solved}/{frames} stance frames solved ({e})"
                         );
                         ModelJson::new(&c, None)
@@ -406,20 +406,24 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         output::print_json(&summary)?;
         return outcome;
     }
-    println!(
+    outln!(
         "{}: {} kg ({bw:.1} N); RMSE and peak errors over stance against {}",
         trial.display(),
         mass_kg,
         implant_path.display()
     );
     for (model, compartment, x) in &table_rows {
-        println!(
+        outln!(
             "{model:>14} {compartment:>7}: RMSE {:6.1} N = {:.3} BW, R² {:.3}, pk1 {:+6.1} %, pk2 {:+6.1} %",
-            x.rmse_n, x.rmse_bw, x.r2, x.pk1_error_pct, x.pk2_error_pct
+            x.rmse_n,
+            x.rmse_bw,
+            x.r2,
+            x.pk1_error_pct,
+            x.pk2_error_pct
         );
     }
     for p in &written {
-        println!("-> {}", p.display());
+        outln!("-> {}", p.display());
     }
     outcome
 }
