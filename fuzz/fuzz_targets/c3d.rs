@@ -1,4 +1,4 @@
-//! C3D reader (c3dio behind the adapter, plus genu's own header/parameter checks): any bytes give a value or an error, never a panic.
+//! C3D reader (genu's own: header, parameters and data section): any bytes give a value or an error, never a panic.
 #![no_main]
 use std::path::Path;
 

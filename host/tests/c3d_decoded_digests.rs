@@ -5,6 +5,7 @@
 //! error it gives. The digests were recorded with c3dio still decoding the data section, before
 //! genu's own decoder replaced it, by
 //! `GENU_C3D_DIGESTS_WRITE=1 cargo test --release -p genu-host --test c3d_decoded_digests`.
+#![cfg(test)]
 
 use std::fmt::Write as _;
 use std::path::Path;

@@ -3,21 +3,23 @@
 //! # Tour
 //! - [`read_c3d`] reads a file, [`parse_c3d`] its bytes; both give a [`Trial`] or a
 //!   [`C3dError`] whose message starts with the file name and says what was wrong.
-//! - Who reads what. The `c3dio` crate parses the data section: point coordinates, and analog
-//!   samples with ANALOG:OFFSET, SCALE and GEN_SCALE applied. It runs under
-//!   [`std::panic::catch_unwind`], so a panic inside it becomes [`C3dError::Corrupt`]. genu's
-//!   own bounded reader (`raw`) does the rest. It checks the header and section sizes against
-//!   the file first, so a corrupt header cannot make c3dio allocate more than the file holds.
-//!   It also reads the labels, units, FORCE_PLATFORM and EVENT groups, and the residual words:
-//!   c3dio 0.8 drops CAL_MATRIX, takes event times from the header only and saturates float
-//!   residual words.
-//! - Ground reactions are computed by [`ForcePlate`] from the analog channels, in f64 (not with
-//!   c3dio's f32 helpers); its module docs give the plate conventions.
+//! - The reader is genu's own and bounded (`raw`): the header, the parameter section and the
+//!   data section, in the file's processor format (Intel, DEC or MIPS), with float or 16-bit
+//!   integer storage (the header's scale ≤ 0 or > 0). The header, the parameters and the file's
+//!   length are checked against each other before the data section is decoded, so a corrupt
+//!   header is an error naming what disagrees, and nothing larger than the file is allocated.
+//! - Ground reactions are computed by [`ForcePlate`] from the analog channels, in f64; its
+//!   module docs give the plate conventions.
 //!
 //! # Conversions
 //! - Lab frame: the file's own, not rotated (JW: Vicon, Z up, millimetres in the file).
 //! - Time: frame `f` is at `(f − 1) / rate` (see [`crate::io::trial`]); event times are the file's
 //!   EVENT:TIMES (minutes · 60 + seconds), which use the same origin.
+//! - Marker coordinates: floats as stored, or integers × |scale| (f32); then POINT:UNITS. The
+//!   header's rate and |scale| must equal POINT:RATE and |POINT:SCALE| when the file has them.
+//! - Analog samples: `(word − ANALOG:OFFSET) · ANALOG:SCALE · ANALOG:GEN_SCALE` per channel
+//!   (in f64), for the first ANALOG:USED channels; integer words and offsets are unsigned
+//!   16-bit when ANALOG:FORMAT is `UNSIGNED`, else signed.
 //! - Marker coordinates, plate corners and ORIGIN: POINT:UNITS (`mm`, `cm`, `m`) to metres. A
 //!   marker sample is missing (`NaN`) when its residual word is negative, or when it is exactly
 //!   (0, 0, 0), which some writers use for "not seen". So a virtual point placed at the lab
@@ -27,15 +29,13 @@
 //!   unit (gait-pig.c3d labels N·mm `Nm`, which would put its centre of pressure about 100 m
 //!   off the plate) are read as N·mm. Each such repair adds a line to [`Trial::warnings`].
 //! - Force plates of TYPE 2, 3 and 4 are supported. A file with any other TYPE is rejected with
-//!   [`C3dError::UnsupportedPlate`]; c3dio itself cannot read TYPE 5 and above.
-//! - UNSIGNED integer analog words, which c3dio reads as signed, are corrected.
+//!   [`C3dError::UnsupportedPlate`].
 
 mod plates;
 mod raw;
 
 use crate::io::trial::{Analog, Event, ForcePlate, Markers, Subject, Trial};
-use raw::{Header, HeaderFault, Parameters};
-use std::cell::Cell;
+use raw::{DataSection, Header, HeaderFault, Parameters};
 use std::path::{Path, PathBuf};
 
 /// Why a C3D file could not be read. The message starts with the file name.
@@ -65,7 +65,7 @@ pub enum C3dError {
         /// What is missing.
         reason: String,
     },
-    /// The header, parameters or data are inconsistent (or c3dio panicked on them).
+    /// The header, parameters or data are inconsistent.
     #[error("{}: corrupt: {reason}", .path.display())]
     Corrupt {
         /// The file.
@@ -151,19 +151,25 @@ pub fn parse_c3d(source: &Path, bytes: &[u8]) -> Result<Trial, C3dError> {
     let params = raw::read_parameters(bytes, &header);
     let frames = check_layout(&path, bytes, &header, &params)?;
     check_plate_types(&path, &params)?;
-    let c3d = run_c3dio(&path, &without_events(bytes, &params))?;
+    check_point_parameters(&path, &header, &params)?;
+    let channels = analog_channels(&path, &params)?;
+    let data = raw::read_data(bytes, &header, frames, channels.count(), channels.unsigned)
+        .ok_or_else(|| C3dError::Truncated {
+            path: path.clone(),
+            reason: format!("the file ends before the data section's {frames} frames"),
+        })?;
     let parsed = Parsed {
         path: &path,
         bytes,
         header: &header,
         params: &params,
-        c3d: &c3d,
+        data: &data,
         frames,
     };
     let mut warnings = Vec::new();
     let length_to_m = point_length_to_m(&parsed, &mut warnings)?;
     let markers = markers(&parsed, length_to_m, &mut warnings)?;
-    let analog = analog(&parsed, &mut warnings)?;
+    let analog = analog(&parsed, &channels, &mut warnings);
     let plates = plates::plates(&path, &params, &analog, length_to_m, &mut warnings)?;
     let events = events(bytes, &header, &params);
     Ok(Trial {
@@ -210,18 +216,18 @@ fn subject(params: &Parameters) -> Subject {
     }
 }
 
-/// What the conversions read from: the file, its header and parameters, and c3dio's result.
+/// What the conversions read from: the file, its header and parameters, and its data section.
 struct Parsed<'a> {
     path: &'a Path,
     bytes: &'a [u8],
     header: &'a Header,
     params: &'a Parameters,
-    c3d: &'a c3dio::C3d,
+    data: &'a DataSection,
     /// Point frames in the data section.
     frames: usize,
 }
 
-/// Checks the frame layout against the file and returns the number of frames c3dio will read.
+/// Checks the frame layout against the file and returns the number of frames to read.
 fn check_layout(
     path: &Path,
     bytes: &[u8],
@@ -239,17 +245,21 @@ fn check_layout(
         )));
     }
     let span = header.last_frame - header.first_frame + 1;
-    // c3dio allocates this grid from the header before it looks at the data.
-    let grid_bytes = span * header.point_count * std::mem::size_of::<c3dio::MarkerPoint>();
-    if grid_bytes > 8 * bytes.len() + (64 << 20) {
+    let used = params
+        .int("ANALOG", "USED")
+        .map_or(0, |used| usize::from(used as i16 as u16)); // a 16-bit unsigned count
+    if used == 0 && header.analog_per_frame > 0 {
         return Err(corrupt(format!(
-            "the header declares {span} frames of {} points, far more than the {}-byte file holds",
-            header.point_count,
-            bytes.len()
+            "the header declares {} analog samples per frame, but ANALOG:USED is {}",
+            header.analog_per_frame,
+            if params.get("ANALOG", "USED").is_some() {
+                "0"
+            } else {
+                "missing"
+            }
         )));
     }
-    if let Some(used) = params.int("ANALOG", "USED") {
-        let used = usize::from(used as i16 as u16); // as c3dio reads it
+    {
         if used > 0 && header.analog_per_frame != used * header.analog_per_channel {
             return Err(corrupt(format!(
                 "the header declares {} analog samples per frame, but ANALOG:USED ({used}) × {} \
@@ -260,8 +270,9 @@ fn check_layout(
             )));
         }
     }
-    // The frame count as c3dio decides it: POINT:FRAMES, then TRIAL:ACTUAL_*_FIELD, then
-    // POINT:LONG_FRAMES if larger (counts stored as floats are read as c3dio reads them).
+    // The frame count: POINT:FRAMES (else the header's frame range), then
+    // TRIAL:ACTUAL_*_FIELD (32-bit, for files longer than 65535 frames), then POINT:LONG_FRAMES
+    // if larger; 16-bit counts are unsigned, counts stored as floats are truncated.
     let count = |group: &str, name: &str| match params.get(group, name).map(|p| &p.value) {
         Some(raw::Value::Floats(v)) => v.first().map(|&f| f as usize),
         Some(_) => params
@@ -269,11 +280,7 @@ fn check_layout(
             .map(|f| usize::from(f as i16 as u16)),
         None => None,
     };
-    let mut frames = span;
-    let point_frames = count("POINT", "FRAMES").unwrap_or(0);
-    if frames != point_frames {
-        frames = point_frames;
-    }
+    let mut frames = count("POINT", "FRAMES").unwrap_or(span);
     let field = |name: &str| {
         let v = params.ints("TRIAL", name)?;
         (v.len() == 2)
@@ -296,13 +303,6 @@ fn check_layout(
             "the header declares no points and no analog samples per frame, yet {frames} frames"
         )));
     }
-    // c3dio loops over every analog sample slot, even without channels.
-    if frames.saturating_mul(header.analog_per_channel) > 64 * bytes.len() {
-        return Err(corrupt(format!(
-            "{frames} frames of {} analog samples per channel are far more than the file holds",
-            header.analog_per_channel
-        )));
-    }
     let available = bytes.len() - header.data_offset();
     let needed = frames.checked_mul(per_frame);
     if needed.is_none_or(|n| n > available) {
@@ -318,7 +318,7 @@ fn check_layout(
     Ok(frames)
 }
 
-/// Rejects plate TYPEs genu does not read, before c3dio fails on them without naming the plate.
+/// Rejects plate TYPEs genu does not read, naming the plate.
 fn check_plate_types(path: &Path, params: &Parameters) -> Result<(), C3dError> {
     let used = params.int("FORCE_PLATFORM", "USED").unwrap_or(0).max(0) as usize;
     let types = params.ints("FORCE_PLATFORM", "TYPE").unwrap_or_default();
@@ -337,127 +337,134 @@ fn check_plate_types(path: &Path, params: &Parameters) -> Result<(), C3dError> {
     Ok(())
 }
 
-thread_local! {
-    /// Set while c3dio runs on this thread, so that the panic hook stays quiet about it.
-    static QUIET: Cell<bool> = const { Cell::new(false) };
-}
-
-/// Installs (once) a panic hook that defers to the previous one except on a thread inside c3dio:
-/// its panics are reported as [`C3dError::Corrupt`] instead, with the panic message.
-fn install_quiet_hook() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        let previous = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if !QUIET.with(Cell::get) {
-                previous(info);
-            }
-        }));
-    });
-}
-
-fn run_c3dio(path: &Path, bytes: &[u8]) -> Result<c3dio::C3d, C3dError> {
-    install_quiet_hook();
-    QUIET.with(|q| q.set(true));
-    let result = std::panic::catch_unwind(|| c3dio::C3d::from_bytes(bytes).map_err(Box::new));
-    QUIET.with(|q| q.set(false));
-    let path = path.to_path_buf();
-    match result {
-        Ok(Ok(c3d)) => Ok(c3d),
-        Ok(Err(e)) => Err(from_c3dio(path, *e)),
-        Err(payload) => {
-            let message = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".to_string());
-            Err(C3dError::Corrupt {
-                path,
-                reason: decoder_panic_reason(&message),
-            })
-        }
+/// The header's rate and |scale| against POINT:RATE and |POINT:SCALE|, when the file has
+/// points and those parameters: a disagreement means one of them is corrupt.
+#[expect(
+    clippy::float_cmp,
+    reason = "the same f32 written twice by the file's writer: any difference is corruption"
+)]
+fn check_point_parameters(
+    path: &Path,
+    header: &Header,
+    params: &Parameters,
+) -> Result<(), C3dError> {
+    if header.point_count == 0 {
+        return Ok(());
     }
-}
-
-fn from_c3dio(path: PathBuf, e: c3dio::C3dParseError) -> C3dError {
-    use c3dio::C3dParseError as E;
-    let parameter = |group: &str, name: &str, reason: String| C3dError::Parameter {
-        path: path.clone(),
-        group: group.to_string(),
-        name: name.to_string(),
+    let first = |name: &str| {
+        params
+            .floats("POINT", name)
+            .and_then(|v| v.first().copied())
+    };
+    let parameter = |name: &str, reason: String| C3dError::Parameter {
+        path: path.to_path_buf(),
+        group: "POINT".into(),
+        name: name.into(),
         reason,
     };
-    match e {
-        E::ReadError(source) => C3dError::Io { path, source },
-        E::InsufficientBlocks(section) => C3dError::Truncated {
-            path,
-            reason: format!("the file ends before the {section} section"),
-        },
-        E::ParameterNotFound(group, name) => parameter(&group, &name, "missing".to_string()),
-        E::FrameRateMismatch(header, param) => parameter(
-            "POINT",
+    if let Some(rate) = first("RATE")
+        && rate != f64::from(header.rate_hz)
+    {
+        return Err(parameter(
             "RATE",
-            format!("{param} Hz, but the header says {header} Hz"),
-        ),
-        E::ScaleFactorMismatch(header, param) => parameter(
-            "POINT",
+            format!("{rate} Hz, but the header says {} Hz", header.rate_hz),
+        ));
+    }
+    if let Some(scale) = first("SCALE")
+        && scale.abs() != f64::from(header.scale.abs())
+    {
+        return Err(parameter(
             "SCALE",
-            format!("{param}, but the header says {header}"),
-        ),
-        E::InvalidData(param, expected) => C3dError::Corrupt {
-            path,
-            reason: format!(
-                "a parameter of dimensions {} is not a valid {expected}",
-                if param.dimensions.is_empty() {
-                    "(scalar)".to_owned()
-                } else {
-                    param
-                        .dimensions
-                        .iter()
-                        .map(ToString::to_string)
-                        .collect::<Vec<_>>()
-                        .join("×")
-                }
-            ),
-        },
-        E::AnalogOffsetScaleMismatch => parameter(
-            "ANALOG",
-            "OFFSET",
-            "has a different number of entries than ANALOG:SCALE".to_string(),
-        ),
-        E::InsufficientAnalogOffsets => parameter(
-            "ANALOG",
-            "OFFSET",
-            "has fewer entries than ANALOG:USED".to_string(),
-        ),
-        _ => C3dError::Corrupt {
-            path,
-            reason: "the data section cannot be decoded with the file's header and parameters"
-                .to_owned(),
-        },
+            format!("{scale}, but the header says {}", header.scale),
+        ));
+    }
+    Ok(())
+}
+
+/// The analog channels' parameters: per channel, the offset and the scale with GEN_SCALE.
+#[derive(Debug)]
+struct AnalogChannels {
+    /// ANALOG:OFFSET per channel (unsigned words when `unsigned`).
+    offsets: Vec<f64>,
+    /// ANALOG:SCALE · ANALOG:GEN_SCALE per channel.
+    scales: Vec<f64>,
+    /// ANALOG:FORMAT is `UNSIGNED`.
+    unsigned: bool,
+    /// ANALOG:RATE (0 without channels).
+    rate_hz: f64,
+}
+
+impl AnalogChannels {
+    fn count(&self) -> usize {
+        self.scales.len()
     }
 }
 
-/// A panic of the data-section decoder in words, without its internals: the parameter it
-/// missed when its message names one (`ParameterNotFound("GROUP", "NAME")`), else what kind of
-/// inconsistency it met.
-fn decoder_panic_reason(message: &str) -> String {
-    if let Some(rest) = message.split("ParameterNotFound(").nth(1) {
-        let names: Vec<&str> = rest.split('"').skip(1).step_by(2).take(2).collect();
-        if let [group, name] = names[..] {
-            return format!(
-                "parameter {group}:{name} is missing or unreadable (the parameter section is \
-                 corrupt)"
-            );
+/// The first ANALOG:USED channels' OFFSET, SCALE, GEN_SCALE and RATE, each required when there
+/// are channels (the C3D format's rule), with at least one entry per channel.
+fn analog_channels(path: &Path, params: &Parameters) -> Result<AnalogChannels, C3dError> {
+    let used = params
+        .int("ANALOG", "USED")
+        .map_or(0, |used| usize::from(used as i16 as u16));
+    let unsigned = params
+        .string("ANALOG", "FORMAT")
+        .is_some_and(|f| f.eq_ignore_ascii_case("UNSIGNED"));
+    if used == 0 {
+        return Ok(AnalogChannels {
+            offsets: Vec::new(),
+            scales: Vec::new(),
+            unsigned,
+            rate_hz: 0.0,
+        });
+    }
+    let parameter = |name: &str, reason: String| C3dError::Parameter {
+        path: path.to_path_buf(),
+        group: "ANALOG".into(),
+        name: name.into(),
+        reason,
+    };
+    let per_channel = |name: &str, values: Option<Vec<f64>>| {
+        let values = values.ok_or_else(|| parameter(name, "missing".into()))?;
+        if values.len() < used {
+            return Err(parameter(
+                name,
+                format!(
+                    "has {} entries, fewer than ANALOG:USED ({used})",
+                    values.len()
+                ),
+            ));
         }
-    }
-    if message.contains("out of bounds") || message.contains("out of range") {
-        "a parameter's declared size does not match the data it describes (the parameter or \
-         data section is corrupt)"
-            .to_owned()
-    } else {
-        "the data section cannot be decoded with the file's header and parameters".to_owned()
-    }
+        Ok(values[..used].to_vec())
+    };
+    let single = |name: &str| {
+        params
+            .floats("ANALOG", name)
+            .and_then(|v| v.first().copied())
+            .ok_or_else(|| parameter(name, "missing".into()))
+    };
+    let offsets = params.ints("ANALOG", "OFFSET").map(|v| {
+        v.iter()
+            .map(|&o| {
+                if unsigned {
+                    f64::from(o as i16 as u16)
+                } else {
+                    f64::from(o as i16)
+                }
+            })
+            .collect()
+    });
+    let offsets = per_channel("OFFSET", offsets)?;
+    let gen_scale = single("GEN_SCALE")?;
+    let scales = per_channel("SCALE", params.floats("ANALOG", "SCALE"))?
+        .into_iter()
+        .map(|s| s * gen_scale)
+        .collect();
+    Ok(AnalogChannels {
+        offsets,
+        scales,
+        unsigned,
+        rate_hz: single("RATE")?,
+    })
 }
 
 /// Metres per POINT:UNITS unit (mm when the file does not say).
@@ -519,22 +526,11 @@ fn markers(
         bytes,
         header,
         params,
-        c3d,
+        data,
         frames,
     } = *parsed;
     let invalid = raw::invalid_points(bytes, header, frames);
-    let points = &c3d.points;
     let count = header.point_count;
-    if (points.rows() != frames && count > 0) || (points.cols() != count && frames > 0) {
-        return Err(C3dError::Corrupt {
-            path: path.to_path_buf(),
-            reason: format!(
-                "the data section holds {} frames of {} points, the header and parameters declare {frames} of {count}",
-                points.rows(),
-                points.cols()
-            ),
-        });
-    }
     let rate_hz = f64::from(header.rate_hz);
     if !(rate_hz > 0.0 && rate_hz.is_finite()) {
         return Err(C3dError::Corrupt {
@@ -543,21 +539,16 @@ fn markers(
         });
     }
     let mut positions_m = Vec::with_capacity(frames * count);
-    for f in 0..frames {
-        for m in 0..count {
-            let p = points.get(f, m).map_or([f64::NAN; 3], |p| {
-                let xyz = p.point.map(f64::from);
-                let missing = invalid.get(f * count + m).copied().unwrap_or(true)
-                    || xyz.iter().all(|&c| c == 0.0)
-                    || xyz.iter().any(|c| !c.is_finite());
-                if missing {
-                    [f64::NAN; 3]
-                } else {
-                    xyz.map(|c| c * length_to_m)
-                }
-            });
-            positions_m.push(p);
-        }
+    for (k, point) in data.points.iter().enumerate() {
+        let xyz = point.map(f64::from);
+        let missing = invalid.get(k).copied().unwrap_or(true)
+            || xyz.iter().all(|&c| c == 0.0)
+            || xyz.iter().any(|c| !c.is_finite());
+        positions_m.push(if missing {
+            [f64::NAN; 3]
+        } else {
+            xyz.map(|c| c * length_to_m)
+        });
     }
     Ok(Markers {
         labels: labels(
@@ -572,60 +563,41 @@ fn markers(
     })
 }
 
-fn analog(parsed: &Parsed<'_>, warnings: &mut Vec<String>) -> Result<Analog, C3dError> {
+/// The analog channels in the file's units: `(word − offset) · scale · gen_scale`.
+fn analog(parsed: &Parsed<'_>, channels: &AnalogChannels, warnings: &mut Vec<String>) -> Analog {
     let Parsed {
-        path,
         header,
         params,
-        c3d,
-        frames,
+        data,
         ..
     } = *parsed;
-    let grid = &c3d.analog;
-    let channels = grid.cols();
-    let per_frame = header.analog_per_channel;
-    if channels > 0 && grid.rows() != frames * per_frame {
-        return Err(C3dError::Corrupt {
-            path: path.to_path_buf(),
-            reason: format!(
-                "the data section holds {} analog samples per channel, the header declares {frames} frames × {per_frame}",
-                grid.rows()
-            ),
-        });
-    }
-    let mut samples: Vec<Vec<f64>> = (0..channels)
-        .map(|c| {
-            (0..grid.rows())
-                .map(|r| grid.get(r, c).copied().unwrap_or(f64::NAN))
+    let samples: Vec<Vec<f64>> = data
+        .analog
+        .iter()
+        .zip(channels.offsets.iter().zip(&channels.scales))
+        .map(|(words, (&offset, &scale))| {
+            words
+                .iter()
+                .map(|&w| (f64::from(w) - offset) * scale)
                 .collect()
         })
         .collect();
-    if let c3dio::AnalogOffset::Unsigned(offsets) = &grid.offset
-        && !header.is_float()
-    {
-        for (c, channel) in samples.iter_mut().enumerate() {
-            let scale =
-                f64::from(grid.scales.get(c).copied().unwrap_or(0.0)) * f64::from(grid.gen_scale);
-            let offset = f64::from(offsets.get(c).copied().unwrap_or(0));
-            for v in channel.iter_mut() {
-                *v = unsigned_word_value(*v, scale, offset);
-            }
-        }
-    }
-    let rate_hz = f64::from(grid.rate);
+    let count = samples.len();
+    let per_frame = header.analog_per_channel;
+    let rate_hz = channels.rate_hz;
     let point_rate = f64::from(header.rate_hz);
-    if channels > 0 && (rate_hz - point_rate * per_frame as f64).abs() > 1e-3 * rate_hz {
+    if count > 0 && (rate_hz - point_rate * per_frame as f64).abs() > 1e-3 * rate_hz {
         warnings.push(format!(
             "ANALOG:RATE is {rate_hz} Hz, but {per_frame} samples per {point_rate} Hz frame make {} Hz",
             point_rate * per_frame as f64
         ));
     }
     let mut units = params.string_list("ANALOG", "UNITS");
-    units.resize(channels, String::new());
-    Ok(Analog {
+    units.resize(count, String::new());
+    Analog {
         labels: labels(
             params.string_list("ANALOG", "LABELS"),
-            channels,
+            count,
             "ANALOG",
             warnings,
         ),
@@ -633,41 +605,7 @@ fn analog(parsed: &Parsed<'_>, warnings: &mut Vec<String>) -> Result<Analog, C3d
         rate_hz,
         samples_per_frame: per_frame,
         samples,
-    })
-}
-
-/// Corrects a value c3dio computed from an UNSIGNED 16-bit word read as signed:
-/// `value = (word − offset) · scale`, so a word read as negative lost 65536.
-fn unsigned_word_value(value: f64, scale: f64, offset: f64) -> f64 {
-    if scale == 0.0 || !value.is_finite() {
-        return value;
     }
-    let word = value / scale + offset;
-    if word < -0.5 {
-        value + 65536.0 * scale
-    } else {
-        value
-    }
-}
-
-/// The bytes for c3dio, with its event counts set to zero: c3dio 0.8 takes event times from the
-/// header only, and indexes the header with EVENT:USED (a panic beyond 51 events). genu reads
-/// the events itself ([`events`]).
-fn without_events(bytes: &[u8], params: &Parameters) -> Vec<u8> {
-    let mut copy = bytes.to_vec();
-    copy[300] = 0; // header word 151: number of header events
-    copy[301] = 0;
-    if let Some(used) = params.get("EVENT", "USED") {
-        let n = match used.value {
-            raw::Value::Ints(_) => 2,
-            raw::Value::Floats(_) => 4,
-            _ => 0,
-        };
-        if let Some(v) = copy.get_mut(used.offset..used.offset + n) {
-            v.fill(0);
-        }
-    }
-    copy
 }
 
 /// Events from the EVENT group (TIMES are (minutes, seconds) pairs), else from the header,
@@ -1319,14 +1257,214 @@ mod tests {
         assert!(t.plates.iter().all(|p| p.channel_to_si[3..] == [1e-3; 3]));
     }
 
+    /// A small C3D file written from scratch in `processor`'s format: 2 points and 2 analog
+    /// channels (2 samples per frame), 3 frames at 50 Hz, float or integer storage, signed or
+    /// UNSIGNED analog words. Point 2 is invalid (residual −1) in frame 2.
+    fn synthetic(processor: raw::Processor, float: bool, unsigned: bool) -> Vec<u8> {
+        use raw::Processor;
+        let u16b = |v: u16| match processor {
+            Processor::Mips => v.to_be_bytes(),
+            _ => v.to_le_bytes(),
+        };
+        let f32b = |v: f32| match processor {
+            Processor::Intel => v.to_le_bytes(),
+            Processor::Mips => v.to_be_bytes(),
+            Processor::Dec => {
+                let le = (4.0 * v).to_le_bytes();
+                [le[2], le[3], le[0], le[1]]
+            }
+        };
+        let scale = if float { -0.1 } else { 0.1 };
+        let mut b = vec![0u8; 3 * 512];
+        b[0] = 2;
+        b[1] = 0x50;
+        for (word, v) in [(1, 2u16), (2, 4), (3, 1), (4, 3), (8, 4), (9, 2)] {
+            b[2 * word..2 * word + 2].copy_from_slice(&u16b(v));
+        }
+        b[12..16].copy_from_slice(&f32b(scale));
+        b[20..24].copy_from_slice(&f32b(50.0));
+        b[512 + 2] = 2;
+        b[512 + 3] = match processor {
+            Processor::Intel => 0x54,
+            Processor::Dec => 0x55,
+            Processor::Mips => 0x56,
+        };
+        // Records: (group id, name, type, dims, data); a negative id is a group.
+        let ints = |v: &[i16]| v.iter().flat_map(|&x| u16b(x as u16)).collect::<Vec<u8>>();
+        let floats = |v: &[f32]| v.iter().flat_map(|&x| f32b(x)).collect::<Vec<u8>>();
+        let chars = |t: &str| t.as_bytes().to_vec();
+        let format = if unsigned { "UNSIGNED" } else { "SIGNED  " };
+        let offsets: [i16; 2] = if unsigned {
+            [2048u16 as i16, 0]
+        } else {
+            [-5, 3]
+        };
+        type Record<'a> = (i8, &'a str, i8, Vec<u8>, Vec<u8>);
+        let records: Vec<Record<'_>> = vec![
+            (-1, "POINT", 0, vec![], vec![]),
+            (1, "USED", 2, vec![], ints(&[2])),
+            (1, "RATE", 4, vec![], floats(&[50.0])),
+            (1, "SCALE", 4, vec![], floats(&[scale])),
+            (1, "FRAMES", 2, vec![], ints(&[3])),
+            (1, "UNITS", -1, vec![2], chars("mm")),
+            (1, "LABELS", -1, vec![4, 2], chars("P1  P2  ")),
+            (-2, "ANALOG", 0, vec![], vec![]),
+            (2, "USED", 2, vec![], ints(&[2])),
+            (2, "RATE", 4, vec![], floats(&[100.0])),
+            (2, "GEN_SCALE", 4, vec![], floats(&[2.0])),
+            (2, "SCALE", 4, vec![2], floats(&[0.5, 0.25])),
+            (2, "OFFSET", 2, vec![2], ints(&offsets)),
+            (2, "LABELS", -1, vec![2, 2], chars("A1A2")),
+            (2, "UNITS", -1, vec![1, 2], chars("VV")),
+            (2, "FORMAT", -1, vec![8], chars(format)),
+        ];
+        let mut section = Vec::new();
+        for (k, (id, name, kind, dims, data)) in records.iter().enumerate() {
+            section.push(name.len() as u8);
+            section.push(*id as u8);
+            section.extend(name.as_bytes());
+            let mut body = Vec::new();
+            if *id > 0 {
+                body.push(*kind as u8);
+                body.push(dims.len() as u8);
+                body.extend(dims);
+                body.extend(data);
+            }
+            body.push(0); // no description
+            let next = if k + 1 == records.len() {
+                0
+            } else {
+                body.len() + 2
+            };
+            section.extend(u16b(next as u16));
+            section.extend(body);
+        }
+        b[512 + 4..512 + 4 + section.len()].copy_from_slice(&section);
+        for f in 0..3u16 {
+            for point in 0..2u16 {
+                let xyz = [1, 2, 3].map(|c| 100 * point + 10 * f + c);
+                let residual: i16 = if point == 1 && f == 1 { -1 } else { 4 };
+                if float {
+                    for c in xyz {
+                        b.extend(f32b(f32::from(c) * 0.1));
+                    }
+                    b.extend(f32b(f32::from(residual)));
+                } else {
+                    for c in xyz {
+                        b.extend(u16b(c));
+                    }
+                    b.extend(u16b(residual as u16));
+                }
+            }
+            for sample in 0..2 {
+                for channel in 0..2 {
+                    let word = analog_word(unsigned, f.into(), sample, channel);
+                    if float {
+                        b.extend(f32b(word as f32));
+                    } else {
+                        b.extend(u16b(word as i32 as u16));
+                    }
+                }
+            }
+        }
+        b
+    }
+
+    /// The analog word of [`synthetic`]'s frame `f`, sample `s`, channel `c`.
+    fn analog_word(unsigned: bool, f: usize, s: usize, c: usize) -> f64 {
+        let base = if unsigned { 40_000.0 } else { -300.0 };
+        base + (100 * c + 10 * f + s) as f64
+    }
+
+    /// The data section decoded for every processor type, float and integer storage, signed and
+    /// unsigned analog words, against the values written: exact (the stored numbers and the
+    /// scales are binary fractions or integers, the integer scale 0.1 is applied in f32).
     #[test]
-    fn unsigned_words_read_as_signed_are_corrected() {
-        // word 40000 read as −25536, offset 2048, scale 0.5: c3dio gives (−25536 − 2048)·0.5.
-        let read = (-25536.0 - 2048.0) * 0.5;
-        assert!((unsigned_word_value(read, 0.5, 2048.0) - (40000.0 - 2048.0) * 0.5).abs() < 1e-9);
-        let fine = (1000.0 - 2048.0) * 0.5;
-        assert!((unsigned_word_value(fine, 0.5, 2048.0) - fine).abs() < 1e-12);
-        assert!(unsigned_word_value(3.0, 0.0, 2048.0) == 3.0);
+    fn every_processor_and_storage_decodes_the_values_written() {
+        use raw::Processor;
+        for processor in [Processor::Intel, Processor::Dec, Processor::Mips] {
+            for float in [true, false] {
+                for unsigned in [false, true] {
+                    let what = format!("{processor:?} float {float} unsigned {unsigned}");
+                    let t = parse_c3d(
+                        Path::new("synthetic.c3d"),
+                        &synthetic(processor, float, unsigned),
+                    )
+                    .unwrap_or_else(|e| panic!("{what}: {e}"));
+                    assert_eq!(t.markers.labels, ["P1", "P2"], "{what}");
+                    assert_eq!(
+                        (t.markers.frame_count, t.markers.rate_hz),
+                        (3, 50.0),
+                        "{what}"
+                    );
+                    for f in 0..3u16 {
+                        for point in 0..2u16 {
+                            let got = t.markers.get(f.into(), point.into());
+                            if point == 1 && f == 1 {
+                                assert_eq!(got, None, "{what}: an invalid sample is missing");
+                                continue;
+                            }
+                            let got = got.unwrap_or_else(|| panic!("{what} frame {f}"));
+                            let want = [1, 2, 3].map(|c| {
+                                let stored = f32::from(100 * point + 10 * f + c);
+                                // Float storage holds stored · 0.1; integers are scaled by 0.1.
+                                let mm = stored * 0.1;
+                                f64::from(mm) * 1e-3
+                            });
+                            assert_eq!(got, want, "{what} frame {f} point {point}");
+                        }
+                    }
+                    assert_eq!(t.analog.labels, ["A1", "A2"], "{what}");
+                    assert_eq!((t.analog.rate_hz, t.analog.samples_per_frame), (100.0, 2));
+                    let offsets = if unsigned { [2048.0, 0.0] } else { [-5.0, 3.0] };
+                    let scales = [0.5 * 2.0, 0.25 * 2.0];
+                    for c in 0..2 {
+                        let want: Vec<f64> = (0..6)
+                            .map(|k| {
+                                (analog_word(unsigned, k / 2, k % 2, c) - offsets[c]) * scales[c]
+                            })
+                            .collect();
+                        assert_eq!(t.analog.samples[c], want, "{what} channel {c}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The header and POINT:RATE / POINT:SCALE must agree; ANALOG:SCALE needs an entry per
+    /// channel; analog words need ANALOG:USED.
+    #[test]
+    fn disagreeing_point_and_analog_parameters_are_named() {
+        let b = synthetic(raw::Processor::Intel, false, false);
+        let header = raw::read_header(&b).unwrap();
+        let params = raw::read_parameters(&b, &header);
+        let at = |group: &str, name: &str| params.get(group, name).unwrap().offset;
+        let fails = |edit: &dyn Fn(&mut Vec<u8>), expect: &str| {
+            let mut c = b.clone();
+            edit(&mut c);
+            let e = parse_c3d(Path::new("s.c3d"), &c).unwrap_err().to_string();
+            assert!(
+                e.starts_with("s.c3d: ") && e.contains(expect),
+                "{e} lacks {expect:?}"
+            );
+        };
+        fails(
+            &|c| c[at("POINT", "SCALE")..][..4].copy_from_slice(&0.2f32.to_le_bytes()),
+            "parameter POINT:SCALE: 0.2",
+        );
+        fails(
+            &|c| c[at("POINT", "RATE")..][..4].copy_from_slice(&60f32.to_le_bytes()),
+            "parameter POINT:RATE: 60 Hz, but the header says 50 Hz",
+        );
+        // SCALE's dimension 2 → 1: one entry for two channels.
+        fails(
+            &|c| c[at("ANALOG", "SCALE") - 1] = 1,
+            "parameter ANALOG:SCALE: has 1 entries, fewer than ANALOG:USED (2)",
+        );
+        fails(
+            &|c| c[at("ANALOG", "USED")..][..2].copy_from_slice(&0u16.to_le_bytes()),
+            "4 analog samples per frame, but ANALOG:USED is 0",
+        );
     }
 
     #[test]

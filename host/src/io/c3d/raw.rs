@@ -1,11 +1,11 @@
-//! A bounded reader of the C3D header and parameter section.
+//! A bounded reader of the C3D sections: the header, the parameters, and the data section's
+//! words.
 //!
-//! c3dio 0.8 sizes its point grid from header words before comparing them with the file, so a
-//! corrupt header can make it allocate gigabytes (an abort, not a catchable panic). It also
-//! drops FORCE_PLATFORM:CAL_MATRIX (its per-plate vector is filled after `USED` `None`s) and
-//! narrows channel numbers to `u8`. This reader checks every offset against the buffer and only
-//! allocates what the file holds. [`super::read_c3d`] uses it to reject inconsistent files
-//! before calling c3dio, and to take the FORCE_PLATFORM group and labels from here.
+//! Every offset is checked against the buffer and only what the file holds is allocated, so a
+//! corrupt header cannot make the reader allocate more than the file's size or index past it;
+//! numbers are read in the file's processor format (Intel, DEC, MIPS). [`super::read_c3d`]
+//! checks the header and parameters against each other and the file before it decodes the data
+//! section ([`read_data`]), then scales what it decoded to SI units.
 
 use std::collections::HashMap;
 
@@ -74,14 +74,14 @@ pub(crate) struct Header {
     pub first_frame: usize,
     /// Last frame number (16-bit; long files use TRIAL:ACTUAL_END_FIELD).
     pub last_frame: usize,
-    /// POINT scale; ≤ 0 means float storage (as c3dio decides).
+    /// POINT scale; ≤ 0 means float storage.
     pub scale: f32,
     /// Point frame rate.
     pub rate_hz: f32,
 }
 
 impl Header {
-    /// Whether data are stored as floats (else 16-bit integers), as c3dio decides it.
+    /// Whether data are stored as floats (else 16-bit integers): the header's scale is ≤ 0.
     pub fn is_float(&self) -> bool {
         self.scale <= 0.0
     }
@@ -125,7 +125,7 @@ pub(crate) fn read_header(bytes: &[u8]) -> Result<Header, HeaderFault> {
     }
     let parameter_block = usize::from(bytes[0]);
     if parameter_block != 2 {
-        // c3dio's byte reader assumes the parameter section follows the header.
+        // Files put it at block 2 in practice; another block is more likely a corrupt byte.
         return Err(HeaderFault::Corrupt(format!(
             "the header puts the parameter section at block {parameter_block}; genu reads files \
              with it at block 2"
@@ -387,9 +387,8 @@ fn read_value(section: &[u8], k: usize, p: Processor, base: usize) -> Option<Par
 /// For each point sample (frame-major, `frames` × `header.point_count`), whether its fourth word
 /// (cameras and residual) is negative, which the C3D format uses to mark an invalid sample.
 ///
-/// Read here rather than from c3dio, which narrows a float word to `i16` by saturation: files
-/// that store the two raw 16-bit words in the float (e.g. `0x7f007f00`, about 1.7e38) would all
-/// read as invalid.
+/// A float word is compared as a float, not narrowed to `i16` first: files that store the two
+/// raw 16-bit words in the float (e.g. `0x7f007f00`, about 1.7e38) would all read as invalid.
 pub(crate) fn invalid_points(bytes: &[u8], header: &Header, frames: usize) -> Vec<bool> {
     let per_frame = header.bytes_per_frame();
     let (size, word) = if header.is_float() { (16, 12) } else { (8, 6) };
@@ -409,6 +408,76 @@ pub(crate) fn invalid_points(bytes: &[u8], header: &Header, frames: usize) -> Ve
         }
     }
     invalid
+}
+
+/// The numbers of the data section, decoded but not yet scaled to units.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct DataSection {
+    /// Point coordinates, frame-major (`frames` × `header.point_count`), in POINT:UNITS: floats
+    /// as stored, 16-bit integers times the header's |scale| (in f32).
+    pub points: Vec<[f32; 3]>,
+    /// Analog words per channel (`channels` × `frames · header.analog_per_channel`), as stored:
+    /// floats, or 16-bit integers read as signed, or as unsigned when `unsigned` (ANALOG:FORMAT
+    /// `UNSIGNED`); offset and scales are applied by the caller.
+    pub analog: Vec<Vec<f32>>,
+}
+
+/// Decodes `frames` frames of the data section with `channels` analog channels, or `None` when
+/// the file ends first. Frame `f` holds its points (x, y, z, then the cameras/residual word), then
+/// `analog_per_channel` rounds of one word per channel. Only what the file holds is allocated:
+/// the caller has checked `frames` against the file's length.
+pub(crate) fn read_data(
+    bytes: &[u8],
+    header: &Header,
+    frames: usize,
+    channels: usize,
+    unsigned: bool,
+) -> Option<DataSection> {
+    let p = header.processor;
+    let float = header.is_float();
+    let word = if float { 4 } else { 2 };
+    let point_bytes = 4 * word;
+    let per_frame = header.bytes_per_frame();
+    let section = bytes.get(header.data_offset()..)?;
+    let section = section.get(..frames.checked_mul(per_frame)?)?;
+    let scale = header.scale.abs();
+    let value = |at: &[u8]| -> f32 {
+        match (float, unsigned) {
+            (true, _) => p.f32([at[0], at[1], at[2], at[3]]),
+            (false, false) => f32::from(p.i16([at[0], at[1]])),
+            (false, true) => f32::from(p.u16([at[0], at[1]])),
+        }
+    };
+    let count = header.point_count;
+    let mut points = Vec::with_capacity(frames * count);
+    let per_channel = header.analog_per_channel;
+    let mut analog = vec![Vec::with_capacity(frames * per_channel); channels];
+    if per_frame == 0 {
+        return Some(DataSection { points, analog });
+    }
+    for frame in section.chunks_exact(per_frame) {
+        let (point_words, analog_words) = frame.split_at(count * point_bytes);
+        for point in point_words.chunks_exact(point_bytes) {
+            let xyz = [0, 1, 2].map(|axis| {
+                let at = &point[axis * word..];
+                if float {
+                    p.f32([at[0], at[1], at[2], at[3]])
+                } else {
+                    f32::from(p.i16([at[0], at[1]])) * scale
+                }
+            });
+            points.push(xyz);
+        }
+        if channels > 0 {
+            let round = channels * word;
+            for sample in analog_words.chunks_exact(round).take(per_channel) {
+                for (channel, at) in analog.iter_mut().zip(sample.chunks_exact(word)) {
+                    channel.push(value(at));
+                }
+            }
+        }
+    }
+    Some(DataSection { points, analog })
 }
 
 /// Events stored in the header (up to 18): `(label, time in s)`, for files whose parameters have
