@@ -1,4 +1,5 @@
-"""OpenSim accepts genu's kinematics: gait2392 driven by `genu kinematics`' `<stem>_ik.mot`.
+"""OpenSim accepts genu's kinematics: gait2392 driven by `genu kinematics`' `<stem>_ik.mot`;
+and `genu forces`' activations and muscle forces load as OpenSim Storage (`check_forces_storage`).
 
 Runs where OpenSim's Python package is installed (``pip install opensim``: the 4.6 wheel
 installs from PyPI on Linux x86_64 and CPython 3.11). Not part of `.ci/run`:
@@ -106,8 +107,44 @@ def main() -> int:
         moment = result.getDependentColumn("knee_angle_r_moment").to_numpy()
         print(f"InverseDynamicsTool: {result.getNumRows()} rows, knee_angle_r_moment "
               f"{moment.min():.1f}..{moment.max():.1f} N·m (generic model, no ground reaction)")
+    check_forces_storage(trial, model_path)
     print("opensim_check: OK")
     return 0
+
+
+def check_forces_storage(trial: Path, model_path: Path) -> None:
+    """``genu forces``' muscle files load as OpenSim Storage (what its plotter and tools read):
+    ``<stem>_activations.sto`` and ``<stem>_muscle_forces.sto`` open with ``opensim.Storage``,
+    in radians-free units (``inDegrees=no``), a row per stance frame, every column after time a
+    muscle of gait2392 under its own name, and activation × max isometric force = the force."""
+    model = osim.Model(str(model_path))
+    muscles = model.getMuscles()
+    f_max = {muscles.get(i).getName(): muscles.get(i).getMaxIsometricForce()
+             for i in range(muscles.getSize())}
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([str(GENU), "forces", str(trial), "--out", tmp], check=True,
+                       stdout=subprocess.DEVNULL)
+        loaded = {}
+        for kind in ("activations", "muscle_forces"):
+            path = Path(tmp) / f"{trial.stem}_{kind}.sto"
+            storage = osim.Storage(str(path))
+            column_labels = storage.getColumnLabels()
+            labels = [column_labels.get(i) for i in range(column_labels.getSize())]
+            assert labels[0] == "time", labels[:3]
+            unknown = [c for c in labels[1:] if c not in f_max]
+            assert not unknown, f"{path.name}: columns that are not gait2392 muscles: {unknown}"
+            assert not storage.isInDegrees(), f"{path.name}: inDegrees"
+            rows = storage.getSize()
+            values = np.array([[storage.getStateVector(r).getData().get(c)
+                                for c in range(len(labels) - 1)] for r in range(rows)])
+            loaded[kind] = (labels, values)
+            print(f"{path.name}: opensim.Storage reads {rows} rows × {len(labels) - 1} muscles")
+        labels, a = loaded["activations"]
+        _, force = loaded["muscle_forces"]
+        expected = a * np.array([f_max[c] for c in labels[1:]])
+        worst = np.nanmax(np.abs(expected - force))
+        print(f"activation × max isometric force vs force: worst {worst:.2e} N")
+        assert worst < 1e-6 * max(1.0, np.nanmax(np.abs(force)))
 
 
 if __name__ == "__main__":

@@ -63,6 +63,26 @@ fn jw_og3_forces_outputs_and_stream() {
     let muscles =
         genu_host::io::sto::read_sto(dir.path().join("jw_ngait_og3_muscle_forces.sto")).unwrap();
     assert_eq!(muscles.labels.len(), 44, "time and the 43 units");
+    // Activations as OpenSim's static optimisation writes them: the same columns, F / F_max
+    // (rect_fem_r: 1169 N in gait2392), inDegrees=no in both headers.
+    let path = dir.path().join("jw_ngait_og3_activations.sto");
+    let activations = genu_host::io::sto::read_sto(&path).unwrap();
+    assert_eq!(activations.labels, muscles.labels);
+    for file in [&path, &dir.path().join("jw_ngait_og3_muscle_forces.sto")] {
+        let text = std::fs::read_to_string(file).unwrap();
+        assert!(text.contains("\ninDegrees=no\n"), "{}", file.display());
+    }
+    let rf = muscles.labels.iter().position(|l| l == "rect_fem_r").unwrap();
+    for (a, f) in activations.columns[rf].iter().zip(&muscles.columns[rf]) {
+        assert!((a * 1169.0 - f).abs() <= 1e-9 * f.abs().max(1.0), "{a} × 1169 vs {f}");
+    }
+    assert!(
+        activations.columns[1..]
+            .iter()
+            .flatten()
+            .all(|&a| a >= 0.0),
+        "muscles only pull"
+    );
     let rows = genu_host::device::stream::read(&stream).unwrap();
     assert_eq!(rows.len(), 291);
     let fixture =

@@ -210,23 +210,29 @@ pub fn run_pipeline(
     Ok(run)
 }
 
-/// Plans `<stem>_forces.csv`, `<stem>_forces.sto` and `<stem>_muscle_forces.sto` in `dir`.
+/// Plans `<stem>_forces.csv`, `<stem>_forces.sto`, `<stem>_muscle_forces.sto` and
+/// `<stem>_activations.sto` in `dir`.
 ///
 /// # Errors
 /// As [`Outputs::file`].
-pub fn plan_forces(outputs: &mut Outputs, dir: &Path, stem: &str) -> Result<[PathBuf; 3]> {
+pub fn plan_forces(outputs: &mut Outputs, dir: &Path, stem: &str) -> Result<[PathBuf; 4]> {
     Ok([
         outputs.file(dir.join(format!("{stem}_forces.csv")))?,
         outputs.file(dir.join(format!("{stem}_forces.sto")))?,
         outputs.file(dir.join(format!("{stem}_muscle_forces.sto")))?,
+        outputs.file(dir.join(format!("{stem}_activations.sto")))?,
     ])
 }
 
 /// Writes the files of [`plan_forces`]: `<stem>_forces.csv` and `.sto` (one row per stance
-/// frame, failed frames with NaN forces and their status) and `<stem>_muscle_forces.sto`.
+/// frame, failed frames with NaN forces and their status), and, as OpenSim's static
+/// optimisation writes them (Storage files that its plotter and `opensim.Storage` read: time
+/// first, `inDegrees=no`, a column per muscle under the model's own names),
+/// `<stem>_muscle_forces.sto` (N) and `<stem>_activations.sto` (`F / F_max`: the activation of
+/// genu's static optimisation, whose muscles are rigid-tendon and force-length-velocity free).
 pub fn write_forces(
     outputs: &mut Outputs,
-    [csv_path, sto_path, muscles_path]: &[PathBuf; 3],
+    [csv_path, sto_path, muscles_path, activations_path]: &[PathBuf; 4],
     stem: &str,
     run: &ForcesRun,
     mass_kg: f64,
@@ -251,20 +257,32 @@ pub fn write_forces(
     table.push("solved", solved);
     let title = format!("{stem} knee contact forces (genu forces)");
     outputs.stage(sto_path, |tmp| {
-        table.write_sto(tmp, &title, Time::First, None)
+        table.write_sto(tmp, &title, Time::First, Some(false))
     })?;
 
-    let mut muscles = Columns::new([("time", frames.iter().map(|f| f.time_s).collect())]);
+    let times = || Columns::new([("time", frames.iter().map(|f| f.time_s).collect())]);
+    let (mut muscles, mut activations) = (times(), times());
     for (j, name) in run.contact.muscles.iter().enumerate() {
-        let forces = frames
+        let forces: Vec<f64> = frames
             .iter()
             .map(|f| f.outcome.as_ref().map_or(nan, |s| s.muscle_forces_n[j]))
             .collect();
+        let f_max = run
+            .leg
+            .muscles
+            .units
+            .get(j)
+            .map_or(nan, |u| u.max_isometric_force_n);
+        activations.push(name.clone(), forces.iter().map(|f| f / f_max).collect());
         muscles.push(name.clone(), forces);
     }
     let title = format!("{stem} muscle forces, N (genu forces)");
     outputs.stage(muscles_path, |tmp| {
-        muscles.write_sto(tmp, &title, Time::First, None)
+        muscles.write_sto(tmp, &title, Time::First, Some(false))
+    })?;
+    let title = format!("{stem} muscle activations, F/F_max (genu forces)");
+    outputs.stage(activations_path, |tmp| {
+        activations.write_sto(tmp, &title, Time::First, Some(false))
     })
 }
 
