@@ -4,8 +4,11 @@
 # (-singlestep: one instruction per translation block, so each is logged; -dfilter: only the
 # code's addresses, not QEMU's start-up) and attributes them per sample to functions and source
 # lines (host/examples/qemu_profile.rs, which needs llvm-nm and llvm-addr2line).
-# Usage: firmware-sim/qemu/profile.sh [TOP]   (from anywhere; the log is about 0.5 GB, in $TMPDIR)
+# Usage: firmware-sim/qemu/profile.sh [TOP [STREAM.csv]]   (from anywhere; STREAM default the og3
+# fixture, e.g. one `.ci/run` made in target/device-streams; the log is about 0.5 GB per 300
+# samples, in $TMPDIR)
 set -eu
+if [ -n "${2:-}" ]; then GENU_PROFILE_STREAM=$(realpath "$2"); export GENU_PROFILE_STREAM; fi
 cd "$(dirname "$0")"
 cargo build --release --bin genu-firmware-profile
 elf=target/thumbv7em-none-eabihf/release/genu-firmware-profile

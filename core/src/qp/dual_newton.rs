@@ -28,25 +28,36 @@
 //!    `r` has a component beyond `primal_tol` in the null space, the dual is linear there and
 //!    the step is that component (*ascent*: a clamped variable must enter, and no free one
 //!    moves); else the Newton step within the span, `Q (QᵀGQ)⁻¹ Qᵀ r`.
-//! 2. **Exact line search.** `φ(t) = g(y + tΔ)` is concave and piecewise quadratic; `φ'` is
+//! 2. **Full step first.** A Newton step is evaluated at `y + Δ` first (one pass over the
+//!    variables). If no variable changed state there, it landed on the maximiser of its piece
+//!    (*exact step*). Otherwise it is taken (*full step*: semi-smooth Newton, which changes
+//!    every bound the step crosses at once) when it raised the dual: `φ'(1) = Δᵀ r(y + Δ)`
+//!    is positive beyond its rounding (φ is concave, so `φ(1) ≥ φ(0) + φ'(1)`), or the dual
+//!    rose by more than its rounding (8 ε of its terms), or it did not fall by more than that
+//!    and the residual at least halved. A full step that lowered the dual (it overshot a
+//!    breakpoint where the curvature grows) and any ascent direction go to the line search.
+//!    A full step taken on a rise of the dual lands on the maximiser of the quadratic of the
+//!    piece it left, so such steps never return to a piece; the iteration cap bounds the rest.
+//! 3. **Exact line search.** `φ(t) = g(y + tΔ)` is concave and piecewise quadratic; `φ'` is
 //!    piecewise linear with a breakpoint where some `v_i` crosses a bound. Walk the pieces from
-//!    `t = 0` to the root of `φ'` (at most 2N + 1 pieces). A Newton step that meets no
-//!    breakpoint before `t = 1` lands on the maximiser of its piece, `y*`: it is taken exactly
-//!    (*exact step*). If `φ'` stays above `primal_tol · ‖Δ‖₁` beyond the last breakpoint, every
-//!    `x` in the box has `‖Ax − b‖∞` above `primal_tol`: `Infeasible` (so is a step that would
-//!    take a multiplier beyond 1/ε, where `f + Aᵀy` keeps no digit of `f`).
-//! 3. **Acceptance.** An exact step ends the solve when its residual shows the linear algebra
-//!    was accurate (cut to √ε of the one before) or can give no more (not even halved);
-//!    between the two, one more step from the new point refines it. Any other step is taken
-//!    unless the dual falls by more than its rounding, which only rounding can cause; then the
-//!    solve ends where it is. Wherever a solve ends short of the rounding floor, its rows must
-//!    hold to `√primal_tol` relative (`1 + |b| + Σ|a_k x_k|`), else `NumericalError`.
+//!    `t = 0` to the root of `φ'` (at most 2N + 1 pieces). If `φ'` stays above
+//!    `primal_tol · ‖Δ‖₁` beyond the last breakpoint, every `x` in the box has `‖Ax − b‖∞`
+//!    above `primal_tol`: `Infeasible` (so is a step that would take a multiplier beyond 1/ε,
+//!    where `f + Aᵀy` keeps no digit of `f`).
+//! 4. **Acceptance.** An exact step ends the solve when its residual shows the linear algebra
+//!    was accurate (cut to √ε of the one before) or can give no more (not even halved, or at
+//!    the rounding `x(y)` itself carries); between the two, one more step from the new point
+//!    refines it. A full step ends it when its residual is both cut to √ε and at that
+//!    rounding. A line-search step is taken unless the dual falls by more than its rounding,
+//!    which only rounding can cause; then the solve ends where it is. Wherever a solve ends
+//!    short of the rounding floor, its rows must hold to `√primal_tol` relative
+//!    (`1 + |b| + Σ|a_k x_k|`), else `NumericalError`.
 //!
 //! A step is one *iteration* (`Solution::iterations`, capped by `Settings::max_iterations`).
 //! On the reduced knee model a warm start takes one exact step, plus one for each time the
 //! free set changes on the way (a muscle reaching or leaving zero): a Newton step changes as
 //! many bounds as it meets at once, where an active-set method changes one per iteration.
-//! JW's og3, og1 and squat streams need at most 3, 3 and 4.
+//! JW's og3 and squat streams (calibrated configuration) need at most 3, og1 and stair 4.
 //!
 //! # Budget and resumption
 //! Each step depends on `y` alone, so the iterate of a solve stopped by its cap
@@ -180,6 +191,56 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
         (g, mag)
     }
 
+    /// Whether every variable is in the same state here as at `other`: free at both, or held
+    /// at the same bound (`x` is the bound itself there, so equal bits).
+    fn same_states(&self, other: &Self) -> bool {
+        for i in 0..N {
+            #[allow(clippy::float_cmp)] // exact: a held x is its bound
+            if self.free[i] != other.free[i] || (!self.free[i] && self.x[i] != other.x[i]) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Whether `φ'(1) = Δᵀ r(y + Δ)` here, at the end of a full step `Δ`, is positive beyond its
+    /// rounding: the dual φ is concave along the step, so `φ(1) ≥ φ(0) + φ'(1)`, and the step
+    /// rose (without evaluating the dual at either end).
+    fn slope_along(&self, dir: &[T; M]) -> bool {
+        let (mut slope, mut mag) = (T::ZERO, T::ZERO);
+        for (&d, &r) in dir.iter().zip(&self.r) {
+            slope += d * r;
+            mag += (d * r).abs();
+        }
+        let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
+        slope > eight * T::EPSILON * mag
+    }
+
+    /// Whether a full step from `other` (at `other_y`) to here (at `y`) is taken: the dual
+    /// rose by more than the rounding of the two (8 ε of their terms), or it did not fall by
+    /// more than that and the residual at least halved (the last step to a maximiser the
+    /// rounding of the dual cannot tell from its start).
+    fn improves_on(
+        &mut self,
+        y: &[T; M],
+        other: &mut Self,
+        other_y: &[T; M],
+        p: &DiagonalProblem<T, N, M>,
+    ) -> bool {
+        let (g, mag) = self.dual(p, y);
+        let (g_other, mag_other) = other.dual(p, other_y);
+        let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
+        let noise = eight * T::EPSILON * (mag + mag_other);
+        let half = T::ONE / (T::ONE + T::ONE);
+        g - g_other > noise
+            || (g >= g_other - noise && self.largest_residual() <= half * other.largest_residual())
+    }
+
+    /// `‖A x − b‖∞`.
+    fn largest_residual(&self) -> T {
+        self.r.iter().fold(T::ZERO, |m, v| max(m, v.abs()))
+    }
+
     /// Whether the dual here (at `y`) is not below `other`'s (at `other_y`) by more than the
     /// rounding of the two (8 ε of their terms): a step the line search made rise in exact
     /// arithmetic.
@@ -197,7 +258,25 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
     }
 }
 
-/// Which step [`DualNewton::direction`] took (module docs, step 3).
+/// `y + t Δ`.
+fn add<T: Real, const M: usize>(y: &[T; M], t: T, dir: &[T; M]) -> [T; M] {
+    let mut out = *y;
+    for (o, &d) in out.iter_mut().zip(dir) {
+        *o += t * d;
+    }
+    out
+}
+
+/// Whether a multiplier is beyond 1/ε (or NaN): on a unit-scaled problem `f + Aᵀy` then keeps
+/// no digit of `f`, and the dual grows without bound as far as this precision can tell: the
+/// problem is infeasible (or too close to it to solve).
+fn beyond_any_digit<T: Real, const M: usize>(y: &[T; M]) -> bool {
+    let far = T::ONE / T::EPSILON;
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is beyond too
+    y.iter().any(|v| !(v.abs() < far))
+}
+
+/// Which step [`DualNewton::direction`] took (module docs, step 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Direction {
     /// `G⁺ r`: lands on the maximiser of the dual's piece.
@@ -207,11 +286,13 @@ enum Direction {
     Ascent,
 }
 
-/// What the line search found.
+/// Which step an iteration took.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Step<T> {
-    /// The Newton step meets no breakpoint before `t = 1`: `y + Δ` is the maximiser.
+    /// The Newton step changes no variable's state: `y + Δ` is the maximiser.
     Exact,
+    /// The full Newton step changes some states and raises the dual: `y + Δ`.
+    Full,
     /// The maximiser along the direction is at `t`.
     To(T),
     /// `φ'` stays positive beyond the last breakpoint: the problem is infeasible.
@@ -352,40 +433,65 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
             }
             let (dir, kind) = self.direction(p, hinv, point);
             iterations += 1;
-            let step = line_search(p, hinv, point, &dir, kind, self.settings.primal_tol);
-            let t = match step {
-                Step::Exact => T::ONE,
-                Step::To(t) => t,
-                Step::Unbounded => break Status::Infeasible,
-                Step::Stalled => break self.checked(point),
+            // A Newton step is tried in full first (module docs, step 2): it is exact when no
+            // variable changes state on the way, and taken when it raises the dual.
+            let mut step = None;
+            if kind == Direction::Newton {
+                let full = add(&y, T::ONE, &dir);
+                if beyond_any_digit(&full) {
+                    break Status::Infeasible;
+                }
+                candidate.evaluate(p, hinv, &full);
+                if candidate.is_finite() {
+                    if candidate.same_states(point) {
+                        step = Some(Step::Exact);
+                    } else if candidate.slope_along(&dir)
+                        || candidate.improves_on(&full, point, &y, p)
+                    {
+                        step = Some(Step::Full);
+                    }
+                }
+            }
+            let step = match step {
+                Some(step) => step,
+                None => match line_search(p, hinv, point, &dir, kind, self.settings.primal_tol) {
+                    Step::Unbounded => break Status::Infeasible,
+                    Step::Stalled => break self.checked(point),
+                    found => found,
+                },
             };
-            let mut next = y;
-            for (yk, &dk) in next.iter_mut().zip(&dir) {
-                *yk += t * dk;
-            }
-            // Multipliers beyond 1/ε of a unit-scaled problem carry no digit of the problem
-            // (f + Aᵀy loses f entirely): the dual grows without bound as far as this precision
-            // can tell, the problem is infeasible (or too close to it to solve).
-            let far = T::ONE / T::EPSILON;
-            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN is beyond too
-            if next.iter().any(|v| !(v.abs() < far)) {
-                break Status::Infeasible;
-            }
-            candidate.evaluate(p, hinv, &next);
-            if step != Step::Exact && !candidate.no_worse_than(&next, point, &y, p) {
-                break self.checked(point);
-            }
+            let next = match step {
+                Step::To(t) => {
+                    let next = add(&y, t, &dir);
+                    if beyond_any_digit(&next) {
+                        break Status::Infeasible;
+                    }
+                    candidate.evaluate(p, hinv, &next);
+                    if !candidate.no_worse_than(&next, point, &y, p) {
+                        break self.checked(point);
+                    }
+                    next
+                }
+                _ => add(&y, T::ONE, &dir),
+            };
             // An exact step ends the solve when its residual shows the linear algebra was
             // accurate (reduced to √ε of the residual before it) or that nothing more can be
             // gained (not even halved: the rounding floor). In between, G's conditioning cost
             // digits, and another step from the new point refines it.
-            exact = step == Step::Exact && {
-                let before = point.r.iter().fold(T::ZERO, |m, v| max(m, v.abs()));
-                let after = candidate.r.iter().fold(T::ZERO, |m, v| max(m, v.abs()));
+            exact = {
+                let before = point.largest_residual();
+                let after = candidate.largest_residual();
                 let half = T::ONE / (T::ONE + T::ONE);
-                after <= T::EPSILON.sqrt() * before
-                    || after >= half * before
-                    || candidate.at_noise_floor(p, hinv, &next)
+                let cut = after <= T::EPSILON.sqrt() * before;
+                match step {
+                    Step::Exact => {
+                        cut || after >= half * before || candidate.at_noise_floor(p, hinv, &next)
+                    }
+                    // A full step whose residual fell to the rounding of x(y) there: no step
+                    // could do better.
+                    Step::Full => cut && candidate.at_noise_floor(p, hinv, &next),
+                    _ => false,
+                }
             };
             y = next;
             core::mem::swap(&mut point, &mut candidate);
@@ -416,7 +522,7 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
         }
     }
 
-    /// The step direction at `point` and its kind (module docs, step 3).
+    /// The step direction at `point` and its kind (module docs, step 1).
     fn direction(
         &self,
         p: &DiagonalProblem<T, N, M>,
@@ -802,7 +908,7 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
     }
 }
 
-/// The exact line search along `dir` from `point` (module docs, step 4).
+/// The exact line search along `dir` from `point` (module docs, step 3).
 fn line_search<T: Real, const N: usize, const M: usize>(
     p: &DiagonalProblem<T, N, M>,
     hinv: &[T; N],
@@ -827,28 +933,6 @@ fn line_search<T: Real, const N: usize, const M: usize>(
             s[i] += p.A[k][i] * dir[k];
         }
     }
-    // The Newton step is exact when no variable changes state on the way: v_i moves linearly,
-    // so it is enough that each is below, inside or above its bounds at t = 1 as at t = 0.
-    // (The usual last step: decided without the breakpoints.)
-    if kind == Direction::Newton {
-        // The state at t = 0 is `free`, else below or above (v is finite here: a NaN would
-        // have reached the residual); at t = 1 it is v_i − s_i / h_i's (a NaN there moves).
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        let moved = (0..N).any(|i| {
-            let (lo, hi, v) = (p.x_lower[i], p.x_upper[i], point.v[i]);
-            let v1 = v - s[i] * hinv[i];
-            if point.free[i] {
-                !(lo < v1 && v1 < hi)
-            } else if v <= lo {
-                !(v1 <= lo)
-            } else {
-                v1 <= lo || !(v1 >= hi)
-            }
-        });
-        if !moved {
-            return Step::Exact;
-        }
-    }
     // Per variable, the interval [t_in, t_out) of t on which v_i is inside its bounds
     // (`Inert`: its state never changes), and the bound it leaves through.
     let mut t_out = [never; N];
@@ -868,7 +952,7 @@ fn line_search<T: Real, const N: usize, const M: usize>(
     for i in 0..N {
         let (lo, hi, v) = (p.x_lower[i], p.x_upper[i], point.v[i]);
         // (Only a side that is absent lets a variable stay free for ever.)
-        if !(lo > -T::UNBOUNDED && hi < T::UNBOUNDED) {
+        if hi >= T::UNBOUNDED || lo <= -T::UNBOUNDED {
             let mut mag = T::ZERO;
             for k in 0..M {
                 mag += (p.A[k][i] * dir[k]).abs();

@@ -1,5 +1,5 @@
 //! The estimator alone on the emulated Cortex-M4F, for a per-instruction profile: no UART, no
-//! loop, the JW og3 configuration and stream built in (this binary is a measuring tool, not the
+//! loop, the JW og3 configuration and stream (or the one `GENU_PROFILE_STREAM` names) built in (this binary is a measuring tool, not the
 //! device: `genu-firmware-qemu` is, and carries no test data).
 //!
 //! It decodes the configuration, then for each og3 sample calls [`mark`] with the sample's
@@ -19,9 +19,10 @@ use genu_core::config::DeviceConfig;
 use genu_core::estimator::{DefaultEstimator, Sample};
 
 static CONFIG: &[u8] = include_bytes!("../../../fixtures/jw-og3-device-config.bin");
-static STREAM: &str = include_str!("../../../fixtures/jw-og3-stream.csv");
-/// Samples profiled at most (og3 has 291).
-const CAPACITY: usize = 512;
+/// The og3 fixture, or the stream `GENU_PROFILE_STREAM` named at build time (build.rs).
+static STREAM: &str = include_str!(concat!(env!("OUT_DIR"), "/profile-stream.csv"));
+/// Samples profiled at most (og3 has 291; the JW squat 1637).
+const CAPACITY: usize = 2048;
 
 /// A tool, not the device: a panic ends the emulation with a failure.
 #[panic_handler]
