@@ -35,9 +35,10 @@
 //! - Stand-in model, grid of flexion 0–120° × axial force 0.5–4 BW × adduction moment −60..+10 N·m × flexion
 //!   moment −60..+100 N·m (test `worst_case_iterations_over_a_grid`): 3750 of 3750 points solve;
 //!   at most **5 steps cold** and **4 warm** (sweeping flexion in 1° steps), cap 100.
-//! - JW on the emulated Cortex-M4F (`.ci/run`, og3 configuration): og3 291 samples, og1 327 and
-//!   the two-leg squat 1637, at most 3 steps each; per step on average 4 547, 4 633 and 4 234
-//!   instructions and at worst 9 800, 9 520 and 9 560 (gate 10 000).
+//! - JW on the emulated Cortex-M4F (`.ci/run`, the configuration calibrated on og3, stair and
+//!   squat): og3 291 samples, og1 327, the two-leg squat 1637 and the stair ascent 312, at most
+//!   3, 4, 3 and 4 steps; per step on average 4 190, 4 091, 3 937 and 4 224 instructions and at
+//!   worst 9 680, 8 360, 7 080 and 10 360 (gates 10 000, 11 000 on the stair).
 //! - Time on the host against clarabel and the active-set solver: `host/benches/estimator.rs`.
 //!
 //! # Size
