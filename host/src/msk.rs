@@ -57,7 +57,9 @@
 //!   of every stance frame with the gait2392 muscles; [`static_opt`]: per frame, with Lagrange
 //!   multipliers, clarabel).
 //! - [`regression`]: the group analysis's multiple linear regression (OLS, standard errors,
-//!   Student-t p-values, adjusted R², VIF).
+//!   Student-t p-values, adjusted R², VIF); [`study`]: a list of trials (`trials.toml`) into
+//!   the outcome table (peaks, impulses, medial ratio, KAM/KFM, contact points at the peaks)
+//!   and the thesis's regression per activity.
 //! - [`gait`]: curves over 0–100 % stance, pk1/pk2 and impulses; [`validate`]: RMSE (N, BW), R²
 //!   and peak errors between a predicted and a measured curve.
 //!
@@ -105,6 +107,7 @@ pub mod segment;
 pub mod segment_inertia;
 pub mod stance;
 pub mod static_opt;
+pub mod study;
 pub mod validate;
 
 #[cfg(test)]

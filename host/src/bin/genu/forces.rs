@@ -168,12 +168,30 @@ pub fn run_pipeline(
     osim: &genu_host::io::osim::Model,
     options: &InverseDynamicsOptions,
 ) -> Result<ForcesRun> {
+    let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
+    let run = run_pipeline_on(trial, knee, model, osim, options, &bar, "");
+    bar.finish_and_clear();
+    run
+}
+
+/// [`run_pipeline`] on `bar` (its message `label` then the stage, its length and position the
+/// frames of the stage), which it leaves running; the reports go to stderr around it.
+pub fn run_pipeline_on(
+    trial: &Trial,
+    knee: KneeChoice,
+    model: &ModelArgs,
+    osim: &genu_host::io::osim::Model,
+    options: &InverseDynamicsOptions,
+    bar: &indicatif::ProgressBar,
+    label: &str,
+) -> Result<ForcesRun> {
     let knee_model = knee_model(knee, model.trajectory.as_deref())?;
     let set = model.marker_set()?;
     let config = model.static_opt()?;
-    let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
     let name = knee.name();
-    bar.set_message(format!("{name} kinematics"));
+    bar.set_length(0);
+    bar.set_position(0);
+    bar.set_message(format!("{label}{name} kinematics"));
     let mut stage = 0;
     let path = trial.source.clone();
     let run = contact::run_with(
@@ -186,7 +204,7 @@ pub fn run_pipeline(
         |s, done| {
             if s != stage {
                 stage = s;
-                bar.set_message(format!("{name} static optimisation"));
+                bar.set_message(format!("{label}{name} static optimisation"));
                 bar.set_length(0);
             }
             bar.set_length(bar.length().unwrap_or(0).max(done as u64));
@@ -194,19 +212,20 @@ pub fn run_pipeline(
         },
     )
     .with_context(|| format!("{name} knee"))?;
-    bar.finish_and_clear();
-    crate::kinematics::warn_outliers(&path, &run.trial.trial, &run.trial.kinematics);
-    for note in &run.trial.labels.notes {
-        eprintln!("note: {}: {note}", path.display());
-    }
-    for m in &run.leg.skipped {
-        eprintln!("warning: {name}: left out of the model: {m}");
-    }
-    for f in &run.contact.frames {
-        if let Err(e) = &f.outcome {
-            eprintln!("warning: {name}: {}: {e}", path.display());
+    bar.suspend(|| {
+        crate::kinematics::warn_outliers(&path, &run.trial.trial, &run.trial.kinematics);
+        for note in &run.trial.labels.notes {
+            eprintln!("note: {}: {note}", path.display());
         }
-    }
+        for m in &run.leg.skipped {
+            eprintln!("warning: {name}: left out of the model: {m}");
+        }
+        for f in &run.contact.frames {
+            if let Err(e) = &f.outcome {
+                eprintln!("warning: {name}: {}: {e}", path.display());
+            }
+        }
+    });
     Ok(run)
 }
 

@@ -22,6 +22,7 @@ mod reduce;
 mod register;
 mod register_study;
 mod stream;
+mod study;
 mod validate;
 
 /// genu: knee contact mechanics, from images to an orthosis controller.
@@ -79,6 +80,11 @@ enum Command {
     /// (masks or contours) and write the pose CSV `genu contact` reads; optionally the contact
     /// points and their fit too (`squat.toml`).
     Register(register::RegisterArgs),
+    /// Run a list of trials (trials.toml: subject, mass, side, activity, condition, brace)
+    /// through the contact-force pipeline: the outcome table (peaks, impulses, medial ratio,
+    /// KAM/KFM, contact points at the peaks) as CSV and Markdown, and the medial-ratio
+    /// regression per activity.
+    Study(study::StudyArgs),
     /// The registration error study on synthetic EOS views of the shared meshes: pose and
     /// contact-point RMSE per condition (table, plot, every trial).
     RegisterStudy(register_study::StudyArgs),
@@ -104,6 +110,7 @@ fn main() -> ExitCode {
         Command::Validate(args) => validate::run(&args),
         Command::Register(args) => register::run(&args),
         Command::RegisterStudy(args) => register_study::run(&args),
+        Command::Study(args) => study::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
