@@ -123,3 +123,12 @@ mod tests {
         }
     }
 }
+
+/// The 1-based line of `text` where a TOML parse error starts (its span; line 1 without one),
+/// for messages that name the line.
+pub fn toml_error_line(text: &str, error: &toml::de::Error) -> usize {
+    error
+        .span()
+        .and_then(|s| text.get(..s.start))
+        .map_or(1, |before| before.matches('\n').count() + 1)
+}

@@ -203,10 +203,7 @@ impl Orthosis {
         };
         let file: OrthosisFile = toml::from_str(text).map_err(|e| {
             // toml's message names the unknown or missing key; its span gives the line.
-            let line = e
-                .span()
-                .and_then(|s| text.get(..s.start))
-                .map_or(1, |before| before.matches('\n').count() + 1);
+            let line = crate::io::text::toml_error_line(text, &e);
             err(&format!("line {line}"), e.message().to_string())
         })?;
         let positive = |key: &str, v: f64| {

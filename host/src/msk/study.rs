@@ -221,10 +221,7 @@ impl Study {
             reason,
         };
         let file: StudyFile = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .and_then(|s| text.get(..s.start))
-                .map_or(1, |before| before.matches('\n').count() + 1);
+            let line = crate::io::text::toml_error_line(text, &e);
             err(format!("line {line}"), e.message().to_string())
         })?;
         let base = source
@@ -477,18 +474,8 @@ impl TrialOutcome {
         mass_kg: f64,
         trajectory: Option<&Trajectory>,
     ) -> Result<Self, GaitError> {
-        let d = &run.trial.dynamics;
-        let stance = &d.stance;
-        let curves = run.contact.stance_curves(stance)?;
-        let (mut t, mut kam, mut kfm, mut flexion) = (vec![], vec![], vec![], vec![]);
-        for f in d.stance_frames() {
-            t.push(f.time_s);
-            kam.push(f.loads.kam_nm);
-            kfm.push(f.loads.kfm_nm);
-            flexion.push(f.flexion_rad);
-        }
-        let moment = |v: &[f64]| StanceCurve::new(&t, v, stance.start_s, stance.end_s);
-        let flexion = moment(&flexion)?;
+        let curves = run.contact.stance_curves(&run.trial.dynamics.stance)?;
+        let [kam, kfm, flexion] = knee_curves(run)?;
         let at = |i: f64| {
             let i = i as usize;
             let flexion_rad = flexion.values[i];
@@ -522,10 +509,28 @@ impl TrialOutcome {
             compartments,
             frames: run.contact.frames.len(),
             frames_solved: run.contact.frames_solved(),
-            kam_nm: CurveOutcome::of(&moment(&kam)?),
-            kfm_nm: CurveOutcome::of(&moment(&kfm)?),
+            kam_nm: CurveOutcome::of(&kam),
+            kfm_nm: CurveOutcome::of(&kfm),
         })
     }
+}
+
+/// KAM (N·m), KFM (N·m) and knee flexion (rad) of a run over 0–100 % of stance, from every
+/// stance frame of its inverse dynamics.
+///
+/// # Errors
+/// The stance is outside the frames.
+pub fn knee_curves(run: &ForcesRun) -> Result<[StanceCurve; 3], GaitError> {
+    let d = &run.trial.dynamics;
+    let (mut t, mut kam, mut kfm, mut flexion) = (vec![], vec![], vec![], vec![]);
+    for f in d.stance_frames() {
+        t.push(f.time_s);
+        kam.push(f.loads.kam_nm);
+        kfm.push(f.loads.kfm_nm);
+        flexion.push(f.flexion_rad);
+    }
+    let curve = |v: &[f64]| StanceCurve::new(&t, v, d.stance.start_s, d.stance.end_s);
+    Ok([curve(&kam)?, curve(&kfm)?, curve(&flexion)?])
 }
 
 /// The contact-point trajectory a knee's locations come from (module docs): the knee's own,

@@ -90,8 +90,10 @@ impl Series {
 }
 
 /// The `(x, y)` points [`Series::style`]'s `peaks` selects, in increasing x: the largest `y`
-/// overall ([`Peaks::Global`]) or in each half of the x range, split at its mid-point
-/// ([`Peaks::Halves`]; a half without samples has no peak). The first of equal maxima is taken.
+/// overall ([`Peaks::Global`]) or in each half of the x range, the mid-point in both as in
+/// [`crate::msk::gait::StanceCurve::peaks`] ([`Peaks::Halves`]; a half without samples has no
+/// peak, a peak at the mid-point of both halves is marked once). The first of equal maxima is
+/// taken.
 pub fn peaks(series: &Series) -> Vec<(f64, f64)> {
     let points = || series.x.iter().copied().zip(series.y.iter().copied());
     let best = |it: &mut dyn Iterator<Item = (f64, f64)>| {
@@ -108,9 +110,10 @@ pub fn peaks(series: &Series) -> Vec<(f64, f64)> {
             let hi = series.x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             let mid = 0.5 * (lo + hi);
             let first = best(&mut points().filter(|p| p.0 <= mid));
-            let second = best(&mut points().filter(|p| p.0 > mid));
+            let second = best(&mut points().filter(|p| p.0 >= mid && hi > lo));
             let mut found: Vec<(f64, f64)> = first.into_iter().chain(second).collect();
             found.sort_by(|a, b| a.0.total_cmp(&b.0));
+            found.dedup();
             found
         }
     }

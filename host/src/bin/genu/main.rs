@@ -17,6 +17,7 @@ mod forces;
 mod inspect;
 mod kinematics;
 mod mass;
+mod orthosis_report;
 mod output;
 mod reduce;
 mod register;
@@ -80,6 +81,10 @@ enum Command {
     /// (masks or contours) and write the pose CSV `genu contact` reads; optionally the contact
     /// points and their fit too (`squat.toml`).
     Register(register::RegisterArgs),
+    /// One trial with and without an unloader brace (brace.toml): report.md with the peak
+    /// changes (N, BW), medial ratio and KAM, figures (PNG and SVG), both runs' forces, and the
+    /// contact-point shifts of two pose sets' contact tables.
+    OrthosisReport(orthosis_report::OrthosisReportArgs),
     /// Run a list of trials (trials.toml: subject, mass, side, activity, condition, brace)
     /// through the contact-force pipeline: the outcome table (peaks, impulses, medial ratio,
     /// KAM/KFM, contact points at the peaks) as CSV and Markdown, and the medial-ratio
@@ -111,6 +116,7 @@ fn main() -> ExitCode {
         Command::Register(args) => register::run(&args),
         Command::RegisterStudy(args) => register_study::run(&args),
         Command::Study(args) => study::run(&args),
+        Command::OrthosisReport(args) => orthosis_report::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
