@@ -62,6 +62,15 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
     Ok(normalise(&text).into_owned())
 }
 
+/// The 1-based line of `text` where a TOML parse error starts (its span; line 1 without one),
+/// for messages that name the line.
+pub fn toml_error_line(text: &str, error: &toml::de::Error) -> usize {
+    error
+        .span()
+        .and_then(|s| text.get(..s.start))
+        .map_or(1, |before| before.matches('\n').count() + 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,13 +131,4 @@ mod tests {
             prop_assert_eq!(got, want);
         }
     }
-}
-
-/// The 1-based line of `text` where a TOML parse error starts (its span; line 1 without one),
-/// for messages that name the line.
-pub fn toml_error_line(text: &str, error: &toml::de::Error) -> usize {
-    error
-        .span()
-        .and_then(|s| text.get(..s.start))
-        .map_or(1, |before| before.matches('\n').count() + 1)
 }

@@ -48,6 +48,19 @@
 //! al. 2011, J Biomech 44:1354, measured the resulting medial unloading in vivo) [R: recalled
 //! values, not checked against the papers]; genu sets no default: the file gives every value.
 //!
+//! # On the device
+//! The device estimator ([`genu_core::reduced`]) takes the knee load the knee's own structures
+//! carry (the intersegmental load in the tibia frame). `genu forces --orthosis --stream` writes
+//! exactly that: the inverse dynamics' load with the shank's strap pair already below the
+//! knee, so a stream of a braced trial needs no correction. A device that measures the limb's
+//! total load instead (the ground reaction and the segments' motion, without the brace) must
+//! take the brace's share off before the estimator: the strap pairs are a pure couple, so only
+//! the moment changes, by `−M` about the tibial X axis on a right leg and `+M` on a left one
+//! (the KAM falls by `M`, the knee force and the other moment components are unchanged); with a
+//! brace whose moment is measured at its hinge (a strain-gauged upright), `M` is that
+//! measurement, otherwise the brace description's law above. The device configuration does not
+//! carry the brace yet (no field in the configuration format): the subtraction is the caller's.
+//!
 //! # The file
 //! ```toml
 //! thigh-strap-m = 0.18   # thigh strap above the knee centre, along the femur (m)
