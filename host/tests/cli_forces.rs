@@ -72,15 +72,19 @@ fn jw_og3_forces_outputs_and_stream() {
         let text = std::fs::read_to_string(file).unwrap();
         assert!(text.contains("\ninDegrees=no\n"), "{}", file.display());
     }
-    let rf = muscles.labels.iter().position(|l| l == "rect_fem_r").unwrap();
+    let rf = muscles
+        .labels
+        .iter()
+        .position(|l| l == "rect_fem_r")
+        .unwrap();
     for (a, f) in activations.columns[rf].iter().zip(&muscles.columns[rf]) {
-        assert!((a * 1169.0 - f).abs() <= 1e-9 * f.abs().max(1.0), "{a} × 1169 vs {f}");
+        assert!(
+            (a * 1169.0 - f).abs() <= 1e-9 * f.abs().max(1.0),
+            "{a} × 1169 vs {f}"
+        );
     }
     assert!(
-        activations.columns[1..]
-            .iter()
-            .flatten()
-            .all(|&a| a >= 0.0),
+        activations.columns[1..].iter().flatten().all(|&a| a >= 0.0),
         "muscles only pull"
     );
     let rows = genu_host::device::stream::read(&stream).unwrap();

@@ -237,7 +237,10 @@ pub fn run(args: &OrthosisReportArgs) -> Result<()> {
             let c = &change[k];
             outln!(
                 "{name:>7}: pk1 {:+.1} N ({:+.3} BW), pk2 {:+.1} N ({:+.3} BW) with the brace",
-                c.pk1_n, c.pk1_bw, c.pk2_n, c.pk2_bw
+                c.pk1_n,
+                c.pk1_bw,
+                c.pk2_n,
+                c.pk2_bw
             );
         }
         outln!("-> {}", md_path.display());
@@ -535,8 +538,8 @@ fn markdown(r: &Report<'_>) -> String {
     let _ = writeln!(
         md,
         "`forces.png`/`.svg`, `kam.png`/`.svg`; `without/{0}_forces.csv` and `with/{0}_forces.csv` \
-         (and `.sto`, `_muscle_forces.sto`): each run's forces over stance, as `genu forces` \
-         writes them.",
+         (and `.sto`, `_muscle_forces.sto`, `_activations.sto`): each run's forces over stance, \
+         as `genu forces` writes them.",
         r.stem
     );
     md

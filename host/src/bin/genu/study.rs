@@ -8,8 +8,9 @@
 //! - `study_regression.csv`: one row per model and coefficient (a skipped model: one row with
 //!   its reason);
 //! - `study.md`: the table, the trials' messages and the regressions, for reading;
-//! - `forces/<id>_forces.csv`, `.sto` and `<id>_muscle_forces.sto`: each trial's forces over
-//!   stance, the files `genu forces` writes (only for the trials with a result).
+//! - `forces/<id>_forces.csv`, `.sto`, `<id>_muscle_forces.sto` and `<id>_activations.sto`:
+//!   each trial's forces over stance, the files `genu forces` writes (only for the trials with
+//!   a result).
 //!
 //! # Exit codes
 //! 0 every trial `ok`; 5 some trial `partial` or `failed` (everything written, the rows say
