@@ -1,4 +1,5 @@
-//! The whole contact-force pipeline on JW og3 (issue 5: aim ≤ 2 s, release, single thread):
+//! The whole contact-force pipeline on JW og3 (issue 5: aim ≤ 2 s; issue 21: ≤ 0.25 s; release,
+//! one thread: nothing in it runs in parallel):
 //! C3D read, path (a) kinematics of the 291 frames, consistent derivatives, inverse dynamics,
 //! gait2392 on the leg and the static optimisation of the 87 stance frames
 //! (`genu_host::msk::forces::contact::run`); and the static optimisation alone on og3's own stance

@@ -6,7 +6,9 @@
 //!   (once) and selects the tibial articular vertices with their areas and compartments.
 //! - [`ContactModel::frame`] takes one [`PoseFrame`] and returns a [`FrameContact`]: per
 //!   compartment, the contact point in both bone frames, the signed minimum distance, the
-//!   proximity area and vertex count.
+//!   proximity area and vertex count; [`ContactModel::frame_warm`] does the same for a sequence,
+//!   each frame's searches starting from the last frame's answers ([`WarmStart`]), and
+//!   [`ContactModel::frame_with`] with another closest-point method (the brute-force oracle).
 //! - [`read_posed_knee`] reads the surfaces and poses from files into genu's frames (and a left
 //!   knee into a right knee's): what [`ContactModel`] takes.
 //! - [`ContactConfig`] (from `contact.toml`, see [`config`]) holds the choices: articular region,
@@ -242,6 +244,18 @@ pub struct ContactModel {
     lateral: Vec<Vertex>,
 }
 
+/// What one frame of a sequence leaves for the next ([`ContactModel::frame_warm`]): per
+/// compartment and articular vertex, the femoral triangle closest to it. Empty at first (then
+/// each vertex starts from its neighbour's answer); any content gives the same answers.
+#[derive(Debug, Clone, Default)]
+pub struct WarmStart {
+    medial: Vec<u32>,
+    lateral: Vec<u32>,
+}
+
+/// No triangle known for a vertex yet.
+const NO_HINT: u32 = u32::MAX;
+
 /// A vertex in range in one frame: its tibial position, area and signed distance.
 #[derive(Debug, Clone, Copy)]
 struct Near {
@@ -323,6 +337,35 @@ impl ContactModel {
     ///
     /// Errors: [`ContactError::NonFinitePose`], [`ContactError::EmptyCompartment`].
     pub fn frame(&self, pose: &PoseFrame) -> Result<FrameContact, ContactError> {
+        self.frame_warm(pose, &mut WarmStart::default())
+    }
+
+    /// As [`ContactModel::frame`], starting each vertex's search from the femoral triangle that
+    /// was closest to it in the previous frame given the same `warm` (the answer is the same,
+    /// only faster when consecutive poses are close): for a sequence of poses, one
+    /// [`WarmStart`] carried from frame to frame.
+    ///
+    /// Errors: as [`ContactModel::frame`].
+    pub fn frame_warm(
+        &self,
+        pose: &PoseFrame,
+        warm: &mut WarmStart,
+    ) -> Result<FrameContact, ContactError> {
+        self.frame_with(pose, &self.femur, warm)
+    }
+
+    /// As [`ContactModel::frame_warm`] with another closest-point method on the same femur
+    /// (the one the model was built with, in the same frame): the brute-force oracle
+    /// ([`crate::contact_points::distance::BruteForce`]) the model's BVH is tested and
+    /// benchmarked against.
+    ///
+    /// Errors: as [`ContactModel::frame`].
+    pub fn frame_with<D: MeshDistance + Sync>(
+        &self,
+        pose: &PoseFrame,
+        femur: &D,
+        warm: &mut WarmStart,
+    ) -> Result<FrameContact, ContactError> {
         let iso = &pose.femur_to_tibia;
         let finite = iso.translation.vector.iter().all(|v| v.is_finite())
             && iso.rotation.coords.iter().all(|v| v.is_finite())
@@ -333,45 +376,77 @@ impl ContactModel {
             });
         }
         let tibia_to_femur = iso.inverse();
-        let medial = self.compartment(Compartment::Medial, &pose.label, &tibia_to_femur)?;
-        let lateral = self.compartment(Compartment::Lateral, &pose.label, &tibia_to_femur)?;
+        let WarmStart { medial, lateral } = warm;
+        // The compartments are independent: one on each core.
+        let (medial, lateral) = rayon::join(
+            || {
+                self.compartment(
+                    Compartment::Medial,
+                    &pose.label,
+                    &tibia_to_femur,
+                    femur,
+                    medial,
+                )
+            },
+            || {
+                self.compartment(
+                    Compartment::Lateral,
+                    &pose.label,
+                    &tibia_to_femur,
+                    femur,
+                    lateral,
+                )
+            },
+        );
         Ok(FrameContact {
             label: pose.label.clone(),
             flexion_deg: pose.flexion_deg,
-            medial,
-            lateral,
+            medial: medial?,
+            lateral: lateral?,
         })
     }
 
-    fn compartment(
+    fn compartment<D: MeshDistance>(
         &self,
         c: Compartment,
         label: &str,
         tibia_to_femur: &Isometry3<f64>,
+        femur: &D,
+        hints: &mut Vec<u32>,
     ) -> Result<CompartmentContact, ContactError> {
         let cfg = &self.config;
-        let mut near = Vec::with_capacity(self.vertices(c).len());
-        for v in self.vertices(c) {
+        let vertices = self.vertices(c);
+        hints.resize(vertices.len(), NO_HINT);
+        // Each vertex starts from its own last answer, else from its predecessor's (the
+        // vertices are in mesh order, neighbours mostly next to each other).
+        let mut previous = None;
+        let mut query = |v: &Vertex, hint: &mut u32, max_m: f64| {
             let q = tibia_to_femur * v.p_m;
-            if let Some(hit) = self
-                .femur
-                .closest_within([q.x, q.y, q.z], cfg.max_distance_m)
-            {
-                near.push(Near {
-                    p_m: v.p_m,
-                    area_m2: v.area_m2,
-                    d_m: hit.signed_distance_m,
-                });
-            }
+            let guess = if *hint == NO_HINT {
+                previous
+            } else {
+                Some(*hint)
+            };
+            let hit = femur.closest_within_hinted([q.x, q.y, q.z], max_m, guess)?;
+            *hint = hit.triangle;
+            previous = Some(hit.triangle);
+            Some(Near {
+                p_m: v.p_m,
+                area_m2: v.area_m2,
+                d_m: hit.signed_distance_m,
+            })
+        };
+        let mut near = Vec::with_capacity(vertices.len());
+        for (v, hint) in vertices.iter().zip(hints.iter_mut()) {
+            near.extend(query(v, hint, cfg.max_distance_m));
         }
         let empty = || {
             // Only on this error path: how far the compartment actually is.
-            let closest_m = self
-                .vertices(c)
+            let closest_m = vertices
                 .iter()
                 .filter_map(|v| {
                     let q = tibia_to_femur * v.p_m;
-                    self.femur.closest([q.x, q.y, q.z]).map(|h| h.distance_m)
+                    femur.closest([q.x, q.y, q.z]).map(|h| h.distance_m)
                 })
                 .reduce(f64::min);
             ContactError::EmptyCompartment {
@@ -388,17 +463,8 @@ impl ContactModel {
             // than the bound is ringed by vertices between half the bound and the bound). Only
             // gaps are out of range: search without the bound (such gross frames only).
             near.clear();
-            for v in self.vertices(c) {
-                let q = tibia_to_femur * v.p_m;
-                if let Some(hit) = self.femur.closest([q.x, q.y, q.z])
-                    && hit.signed_distance_m <= cfg.max_distance_m
-                {
-                    near.push(Near {
-                        p_m: v.p_m,
-                        area_m2: v.area_m2,
-                        d_m: hit.signed_distance_m,
-                    });
-                }
+            for (v, hint) in vertices.iter().zip(hints.iter_mut()) {
+                near.extend(query(v, hint, f64::INFINITY).filter(|n| n.d_m <= cfg.max_distance_m));
             }
             d_min = near.iter().map(|n| n.d_m).fold(f64::INFINITY, f64::min);
         }

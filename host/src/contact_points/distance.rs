@@ -63,6 +63,20 @@ pub trait MeshDistance {
         self.closest(query_m)
             .filter(|c| c.distance_m <= max_distance_m)
     }
+
+    /// As [`MeshDistance::closest_within`], with a triangle (mesh index) likely to be the answer
+    /// or near it, e.g. the answer for a nearby query. The answer is the same with any hint or
+    /// none (an index only uses it to bound its search from the start; an out-of-range hint is
+    /// ignored).
+    fn closest_within_hinted(
+        &self,
+        query_m: [f64; 3],
+        max_distance_m: f64,
+        hint: Option<u32>,
+    ) -> Option<ClosestPoint> {
+        let _ = hint;
+        self.closest_within(query_m, max_distance_m)
+    }
 }
 
 /// Why a mesh cannot be indexed.

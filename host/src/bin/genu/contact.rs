@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use genu_host::Side;
-use genu_host::contact_points::contact::{self, ContactConfig, ContactModel, table};
+use genu_host::contact_points::contact::{self, ContactConfig, ContactModel, WarmStart, table};
 use genu_host::io::mesh::LengthUnit;
 use genu_host::plot;
 
@@ -105,8 +105,10 @@ pub fn run(args: &ContactArgs) -> Result<()> {
     let bar = output::progress_bar(total as u64, "contact {bar:40} {pos}/{len} frames {eta}");
     let mut frames = Vec::with_capacity(total);
     let mut failed = 0usize;
+    // Consecutive poses are close: each frame's search starts from the last one's answers.
+    let mut warm = WarmStart::default();
     for (i, p) in poses.frames.iter().enumerate() {
-        match model.frame(p) {
+        match model.frame_warm(p, &mut warm) {
             Ok(f) => frames.push(f),
             Err(err) => {
                 failed += 1;

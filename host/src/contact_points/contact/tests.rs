@@ -329,6 +329,42 @@ fn minimum_distance_agrees_with_a_brute_force_search() {
     }
 }
 
+/// Issue 21: the BVH with its hints (a vertex's neighbour in the frame, its own answer in the
+/// last frame) gives exactly, to the last bit, what the brute-force oracle gives: gap, contact,
+/// penetration and penetration deeper than the search bound, with poses that move between
+/// frames so the hints are stale.
+#[test]
+fn the_bvh_with_hints_reproduces_the_brute_force_frames_exactly() {
+    for (medial, lateral) in [
+        ([0.00021, 0.0017, -0.0199], [-0.00013, 0.0031, 0.0202]),
+        ([0.0, -0.0005, -0.020], [0.0, 0.0, 0.020]),
+        ([0.0, -0.015, -0.020], [0.0, 0.0, 0.020]),
+    ] {
+        let (femur, tibia) = two_condyles(medial, lateral);
+        let model = ContactModel::new(&femur, &tibia, &ContactConfig::default()).unwrap();
+        let oracle = BruteForce::new(&femur);
+        let mut warm = WarmStart::default();
+        for i in 0..6 {
+            let t = f64::from(i);
+            let femur_to_tibia = Isometry3::from_parts(
+                Translation3::new(0.0004 * t, -0.0003 * t, 0.0002 * t),
+                UnitQuaternion::from_scaled_axis(Vector3::new(0.01, 0.03, -0.02) * t),
+            );
+            let p = pose(&format!("{i}"), femur_to_tibia);
+            let exact = model
+                .frame_with(&p, &oracle, &mut WarmStart::default())
+                .ok();
+            assert!(exact.is_some() || i > 0, "the rest pose has contact");
+            assert_eq!(model.frame(&p).ok(), exact, "frame {i}, cold");
+            assert_eq!(
+                model.frame_warm(&p, &mut warm).ok(),
+                exact,
+                "frame {i}, warm"
+            );
+        }
+    }
+}
+
 #[test]
 fn a_compartment_out_of_reach_is_an_error_naming_frame_and_side() {
     // One condyle only, over the medial plateau: the lateral plateau is > 13 mm from it.
@@ -564,6 +600,40 @@ fn dm_fluoroscopic_gait_contacts_sit_in_their_compartments_and_touch() {
             );
         }
     }
+}
+
+/// Issue 21 on the real implant: the gait cycle frame by frame equals the cycle carried warm
+/// (each frame from the last one's answers), exactly; and mid-stance equals the brute-force
+/// oracle exactly (one frame: the oracle takes about a second).
+#[test]
+fn dm_frames_are_the_same_warm_cold_and_by_brute_force() {
+    let (Some(f), Some(t), Some(p)) = (
+        crate::io::data::require("contact", "gc6-dm/Femoral_Component_contact.stl"),
+        crate::io::data::require("contact", "gc6-dm/Tibial_Insert_contact.stl"),
+        crate::io::data::require("contact", "gc6-dm/Fluoroscopic_Gait_Data.sto"),
+    ) else {
+        return;
+    };
+    let seq = crate::contact_points::pose::read_poses(&p, None).unwrap();
+    let (femur, tibia, seq) = in_genu_frames(&read(&f), &read(&t), &seq);
+    let model = ContactModel::new(&femur, &tibia, &ContactConfig::default()).unwrap();
+    let mut warm = WarmStart::default();
+    for p in &seq.frames {
+        assert_eq!(
+            model.frame_warm(p, &mut warm).unwrap(),
+            model.frame(p).unwrap(),
+            "frame {}",
+            p.label
+        );
+    }
+    let oracle = BruteForce::new(&femur);
+    let mid = &seq.frames[50];
+    assert_eq!(
+        model
+            .frame_with(mid, &oracle, &mut WarmStart::default())
+            .unwrap(),
+        model.frame(mid).unwrap()
+    );
 }
 
 #[test]

@@ -12,7 +12,10 @@
 //!   order), so a leaf test reads one block of memory;
 //! - query: iterative with a fixed stack, the nearer child first, and any box farther than the
 //!   best distance so far skipped. Boxes at exactly the best distance are still visited, so that
-//!   ties go to the lowest triangle index, as in [`super::BruteForce`].
+//!   ties go to the lowest triangle index, as in [`super::BruteForce`];
+//! - a hint ([`MeshDistance::closest_within_hinted`]: the answer of a nearby query, the same
+//!   vertex in the previous frame or its neighbour in this one) is tested before the tree, so the
+//!   search starts with a tight bound; the answer is the same with or without it.
 
 use super::pseudo_normal::PseudoNormals;
 use super::triangle::{Feature, Prepared, distance2};
@@ -129,6 +132,8 @@ pub struct Bvh {
     triangles: Vec<Prepared>,
     /// Mesh triangle index of each slot of `triangles`.
     ids: Vec<u32>,
+    /// Slot of each mesh triangle (the inverse of `ids`).
+    slots: Vec<u32>,
     normals: PseudoNormals,
     depth: usize,
 }
@@ -295,10 +300,15 @@ impl Bvh {
             depth,
             ..
         } = builder;
+        let mut slots = vec![0; n];
+        for (slot, &t) in order.iter().enumerate() {
+            slots[t as usize] = slot as u32;
+        }
         Ok(Self {
             root,
             root_box,
             inner,
+            slots,
             triangles: order
                 .iter()
                 .map(|&t| Prepared::new(corners_m[t as usize]))
@@ -326,13 +336,28 @@ impl Bvh {
 
     /// The nearest triangle slot to `p` within squared distance `max_d2` (inclusive); `None`
     /// for a non-finite `p`.
-    fn nearest(&self, p: [f64; 3], max_d2: f64) -> Option<Best> {
+    ///
+    /// `seed`, a slot, is tested first: when it is within `max_d2` its distance bounds the search
+    /// from the start. The answer does not depend on it: every triangle nearer than the best so
+    /// far (or as near with a lower index) is still reached, since a box is skipped only when it
+    /// is strictly farther than the best, so the search ends on the lowest (distance, index)
+    /// with or without a seed.
+    fn nearest(&self, p: [f64; 3], max_d2: f64, seed: Option<usize>) -> Option<Best> {
         if !p.iter().all(|x| x.is_finite()) {
             return None;
         }
         let mut best: Option<Best> = None;
         let mut best_d2 = max_d2;
         let mut best_id = u32::MAX;
+        if let Some(slot) = seed.filter(|&s| s < self.triangles.len()) {
+            let (q, feature) = self.triangles[slot].closest(p);
+            let d2 = distance2(p, q);
+            if d2 <= best_d2 {
+                best_d2 = d2;
+                best_id = self.ids[slot];
+                best = Some((slot, q, feature, d2));
+            }
+        }
         // Each entry is the far sibling of a node on the current root path: at most the depth.
         let mut stack = [(self.root, 0.0f64); MAX_DEPTH + 1];
         let mut top = 0usize;
@@ -395,18 +420,28 @@ impl Bvh {
 
 impl MeshDistance for Bvh {
     fn closest(&self, query_m: [f64; 3]) -> Option<ClosestPoint> {
-        self.nearest(query_m, f64::INFINITY)
+        self.nearest(query_m, f64::INFINITY, None)
             .map(|found| self.to_closest(query_m, found))
     }
 
     fn closest_within(&self, query_m: [f64; 3], max_distance_m: f64) -> Option<ClosestPoint> {
+        self.closest_within_hinted(query_m, max_distance_m, None)
+    }
+
+    fn closest_within_hinted(
+        &self,
+        query_m: [f64; 3],
+        max_distance_m: f64,
+        hint: Option<u32>,
+    ) -> Option<ClosestPoint> {
         if max_distance_m.is_nan() || max_distance_m < 0.0 {
             return None;
         }
         // Search a hair wider than max² (rounding of the square), then cut on the distance
         // itself, so that the bound is inclusive exactly as stated.
         let max_d2 = max_distance_m * max_distance_m * (1.0 + 4.0 * f64::EPSILON);
-        self.nearest(query_m, max_d2)
+        let seed = hint.and_then(|t| self.slots.get(t as usize).map(|&s| s as usize));
+        self.nearest(query_m, max_d2, seed)
             .map(|found| self.to_closest(query_m, found))
             .filter(|c| c.distance_m <= max_distance_m)
     }
