@@ -37,8 +37,8 @@
 //!   at most **5 steps cold** and **4 warm** (sweeping flexion in 1° steps), cap 100.
 //! - JW on the emulated Cortex-M4F (`.ci/run`, the configuration calibrated on og3, stair and
 //!   squat): og3 291 samples, og1 327, the two-leg squat 1637 and the stair ascent 312, at most
-//!   3, 4, 3 and 4 steps; per step on average 4 190, 4 091, 3 937 and 4 224 instructions and at
-//!   worst 9 680, 8 360, 7 080 and 10 360 (gates 10 000, 11 000 on the stair).
+//!   3, 4, 3 and 4 steps; per step on average 4 155, 4 064, 3 924 and 4 198 instructions and at
+//!   worst 9 200, 8 000, 6 640 and 10 120 (gates 10 000, 11 000 on the stair).
 //! - Time on the host against clarabel and the active-set solver: `host/benches/estimator.rs`.
 //!
 //! # Size

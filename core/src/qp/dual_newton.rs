@@ -35,7 +35,9 @@
 //!    is positive beyond its rounding (φ is concave, so `φ(1) ≥ φ(0) + φ'(1)`), or the dual
 //!    rose by more than its rounding (8 ε of its terms), or it did not fall by more than that
 //!    and the residual at least halved. A full step that lowered the dual (it overshot a
-//!    breakpoint where the curvature grows) and any ascent direction go to the line search.
+//!    breakpoint where the curvature grows; the line search then walks only the breakpoints of
+//!    the variables whose state differs at its two ends) and any ascent direction go to the
+//!    line search.
 //!    A full step taken on a rise of the dual lands on the maximiser of the quadratic of the
 //!    piece it left, so such steps never return to a piece; the iteration cap bounds the rest.
 //! 3. **Exact line search.** `φ(t) = g(y + tΔ)` is concave and piecewise quadratic; `φ'` is
@@ -436,6 +438,8 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
             // A Newton step is tried in full first (module docs, step 2): it is exact when no
             // variable changes state on the way, and taken when it raises the dual.
             let mut step = None;
+            // Whether `candidate` holds a full Newton step that lowered the dual.
+            let mut bracket = false;
             if kind == Direction::Newton {
                 let full = add(&y, T::ONE, &dir);
                 if beyond_any_digit(&full) {
@@ -449,12 +453,22 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
                         || candidate.improves_on(&full, point, &y, p)
                     {
                         step = Some(Step::Full);
+                    } else {
+                        bracket = true;
                     }
                 }
             }
             let step = match step {
                 Some(step) => step,
-                None => match line_search(p, hinv, point, &dir, kind, self.settings.primal_tol) {
+                None => match line_search(
+                    p,
+                    hinv,
+                    point,
+                    &dir,
+                    kind,
+                    self.settings.primal_tol,
+                    bracket.then_some(&*candidate),
+                ) {
                     Step::Unbounded => break Status::Infeasible,
                     Step::Stalled => break self.checked(point),
                     found => found,
@@ -462,6 +476,8 @@ impl<T: Real, const N: usize, const M: usize> DualNewton<T, N, M> {
             };
             let next = match step {
                 Step::To(t) => {
+                    // (Bracketed: the root is before the full step's end.)
+                    let t = if bracket && t > T::ONE { T::ONE } else { t };
                     let next = add(&y, t, &dir);
                     if beyond_any_digit(&next) {
                         break Status::Infeasible;
@@ -908,7 +924,9 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
     }
 }
 
-/// The exact line search along `dir` from `point` (module docs, step 3).
+/// The exact line search along `dir` from `point` (module docs, step 3). With `end`, the point
+/// of a full Newton step that lowered the dual, the root is in (0, 1) and only the variables whose
+/// state differs between the two ends have breakpoints to walk.
 fn line_search<T: Real, const N: usize, const M: usize>(
     p: &DiagonalProblem<T, N, M>,
     hinv: &[T; N],
@@ -916,6 +934,7 @@ fn line_search<T: Real, const N: usize, const M: usize>(
     dir: &[T; M],
     kind: Direction,
     tol: T,
+    end: Option<&Point<T, N, M>>,
 ) -> Step<T> {
     let never = T::UNBOUNDED;
     let mut slope0 = T::ZERO;
@@ -951,6 +970,21 @@ fn line_search<T: Real, const N: usize, const M: usize>(
     let (mut alpha, mut beta, mut inside) = (slope0, T::ZERO, 0usize);
     for i in 0..N {
         let (lo, hi, v) = (p.x_lower[i], p.x_upper[i], point.v[i]);
+        // Bracketed by a full step to `end` (t = 1) that lowered the dual: the root is in
+        // (0, 1), and v_i moves linearly, so a variable in the same state at both ends keeps
+        // it on the way (free: on the slope throughout; held: inert).
+        #[allow(clippy::float_cmp)] // exact: a held x is its bound
+        if let Some(e) = end
+            && e.free[i] == point.free[i]
+            && (point.free[i] || e.x[i] == point.x[i])
+        {
+            if point.free[i] {
+                beta += s[i] * s[i] * hinv[i];
+                inside += 1;
+                state[i] = Piece::Inside;
+            }
+            continue;
+        }
         // (Only a side that is absent lets a variable stay free for ever.)
         if hi >= T::UNBOUNDED || lo <= -T::UNBOUNDED {
             let mut mag = T::ZERO;
