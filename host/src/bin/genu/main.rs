@@ -6,6 +6,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+#[macro_use]
+mod console;
+
 mod bench_qp;
 mod compare;
 mod contact;
@@ -17,11 +20,13 @@ mod forces;
 mod inspect;
 mod kinematics;
 mod mass;
+mod orthosis_report;
 mod output;
 mod reduce;
 mod register;
 mod register_study;
 mod stream;
+mod study;
 mod validate;
 
 /// genu: knee contact mechanics, from images to an orthosis controller.
@@ -79,6 +84,15 @@ enum Command {
     /// (masks or contours) and write the pose CSV `genu contact` reads; optionally the contact
     /// points and their fit too (`squat.toml`).
     Register(register::RegisterArgs),
+    /// One trial with and without an unloader brace (brace.toml): report.md with the peak
+    /// changes (N, BW), medial ratio and KAM, figures (PNG and SVG), both runs' forces, and the
+    /// contact-point shifts of two pose sets' contact tables.
+    OrthosisReport(orthosis_report::OrthosisReportArgs),
+    /// Run a list of trials (trials.toml: subject, mass, side, activity, condition, brace)
+    /// through the contact-force pipeline: the outcome table (peaks, impulses, medial ratio,
+    /// KAM/KFM, contact points at the peaks) as CSV and Markdown, and the medial-ratio
+    /// regression per activity.
+    Study(study::StudyArgs),
     /// The registration error study on synthetic EOS views of the shared meshes: pose and
     /// contact-point RMSE per condition (table, plot, every trial).
     RegisterStudy(register_study::StudyArgs),
@@ -104,11 +118,22 @@ fn main() -> ExitCode {
         Command::Validate(args) => validate::run(&args),
         Command::Register(args) => register::run(&args),
         Command::RegisterStudy(args) => register_study::run(&args),
+        Command::Study(args) => study::run(&args),
+        Command::OrthosisReport(args) => orthosis_report::run(&args),
+    };
+    // A stdout that failed (other than closed by its reader: `console`) fails a run that
+    // otherwise succeeded.
+    let result = match (result, console::finish()) {
+        (Ok(()), Some(e)) => Err(exit::fail(
+            exit::Exit::Output,
+            format!("cannot write to standard output: {e}"),
+        )),
+        (result, _) => result,
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("genu: error: {}", exit::message(&err));
+            errln!("genu: error: {}", exit::message(&err));
             exit::code(&err).into()
         }
     }
