@@ -237,7 +237,10 @@ pub fn run(args: &OrthosisReportArgs) -> Result<()> {
             let c = &change[k];
             outln!(
                 "{name:>7}: pk1 {:+.1} N ({:+.3} BW), pk2 {:+.1} N ({:+.3} BW) with the brace",
-                c.pk1_n, c.pk1_bw, c.pk2_n, c.pk2_bw
+                c.pk1_n,
+                c.pk1_bw,
+                c.pk2_n,
+                c.pk2_bw
             );
         }
         outln!("-> {}", md_path.display());
