@@ -47,7 +47,9 @@
 //! - [`reference`](mod@reference): a leg's segments and markers in one reference configuration, the common
 //!   output of the two personalisation paths (markers alone, or an OpenSim model).
 //! - [`from_osim`]: path (b), a leg's reference pose from an OpenSim model and its marker set;
-//!   [`marker_placement`]: its markers moved to a static trial (OpenSim's MarkerPlacer).
+//!   [`marker_placement`]: its markers moved to a static trial (OpenSim's MarkerPlacer);
+//!   [`osim_leg`]: a subject's model (or a generic one and a ScaleTool set-up) matched to a
+//!   trial's markers, for the kinematics and dynamics of an OpenSim-format trial.
 //! - [`muscle`]: gait2392's musculotendon units on the segments (lengths, generalised lever
 //!   arms); [`leg`]: the units of one leg on a subject, posed at a knee flexion.
 //! - [`stance`]: the stance phase and force plate of a leg, from the centre of pressure and the
@@ -99,6 +101,7 @@ pub mod muscle;
 pub mod newton_euler;
 pub mod opensim_coordinates;
 pub mod orthosis;
+pub mod osim_leg;
 pub mod reference;
 pub mod regression;
 pub mod segment;

@@ -2,7 +2,8 @@
 //! inverse dynamics against OpenSim's (`opensim_reference_subject01_walk1_id.sto`), in N·m/kg.
 //!
 //! # Pipeline
-//! 1. Kinematics, path (b), as `kinematics_osim.rs`: gait2392 scaled to subject01, markers
+//! 1. Kinematics, path (b), as `kinematics_osim.rs` and `genu forces … --scale-setup`
+//!    ([`genu_host::msk::osim_leg::OsimLeg::scaled`]): gait2392 scaled to subject01, markers
 //!    placed on the static trial, multibody kinematic optimisation of the walk (SPP knee).
 //! 2. Consistent `Q̇`, `Q̈` at 6 Hz ([`genu_host::msk::derivatives`]), OpenSim's tutorial
 //!    cutoff for the coordinates in its ID.
@@ -31,18 +32,16 @@ use genu_host::io::osim::generalised_forces::{
     child_frame_in_ground, coordinate_values, generalised_forces, parent_frame_in_ground,
 };
 use genu_host::io::osim::kinematics::default_pose;
-use genu_host::io::osim::markers::MarkerSet;
-use genu_host::io::osim::scale::{read_scale_setup, scale_subject};
-use genu_host::io::trc::{MarkerTable, read_trc};
+use genu_host::io::osim::scale::read_scale_setup;
+use genu_host::io::trc::read_trc;
 use genu_host::io::trial::Wrench;
 use genu_host::msk::InertialParameters;
 use genu_host::msk::MskError;
 use genu_host::msk::derivatives::{DerivativeConfig, consistent_derivatives};
-use genu_host::msk::from_osim::from_osim;
-use genu_host::msk::marker_placement::{place_markers, retain_markers};
 use genu_host::msk::mko::{MkoOptions, solve_trial};
 use genu_host::msk::model::{KneeModel, Model};
 use genu_host::msk::newton_euler::{SegmentMotion, chain_wrenches};
+use genu_host::msk::osim_leg::OsimLeg;
 use genu_host::msk::reference::SegmentKind;
 use genu_host::msk::segment::Q;
 use genu_host::msk::segment_inertia::{Sex, composite, dumas2007, in_scs};
@@ -56,36 +55,6 @@ const MOMENTS: [&str; 4] = [
     "hip_adduction_r_moment",
     "hip_rotation_r_moment",
 ];
-
-/// The walk's model: path (b) with markers placed on the static trial's 1–2 s, weighted by the
-/// scale set-up's marker weights (as OpenSim's MarkerPlacer).
-fn walk_model(
-    model: &genu_host::io::osim::Model,
-    markers: &MarkerSet,
-    weights: &[(String, f64)],
-    static_trial: &MarkerTable,
-    walk: &MarkerTable,
-) -> Model {
-    let (matched, _) = markers.matched_to(&static_trial.seen_labels());
-    let reference = from_osim(model, &matched, Side::Right).unwrap();
-    let frames: Vec<usize> = (0..static_trial.n_frames())
-        .filter(|&f| (1.0 - 1e-9..=2.0 + 1e-9).contains(&static_trial.time_s[f]))
-        .collect();
-    let placed = place_markers(
-        &reference,
-        KneeModel::Spp,
-        weights,
-        &static_trial.markers().unwrap(),
-        "subject01_static.trc",
-        frames[0]..frames[frames.len() - 1] + 1,
-        &|l| markers.marker(l).is_some_and(|m| m.fixed),
-    )
-    .unwrap();
-    let mut pose = placed.reference.clone();
-    let walk_seen = walk.seen_labels();
-    retain_markers(&mut pose, |l| walk_seen.iter().any(|w| w == l));
-    Model::from_reference(&pose, KneeModel::Spp).unwrap()
-}
 
 /// An OpenSim body's inertia matrix from `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`.
 fn inertia_matrix(i: [f64; 6]) -> Matrix3<f64> {
@@ -124,19 +93,22 @@ fn subject01_walk1_moments_agree_with_opensim_inverse_dynamics() {
     let setup = read_scale_setup(&paths[0]).unwrap();
     let generic = genu_host::io::osim::read(&paths[1]).unwrap();
     let generic_markers = genu_host::io::osim::markers::read_marker_set(&paths[2]).unwrap();
-    let static_trial = read_trc(&paths[3]).unwrap();
     let walk = read_trc(&paths[4]).unwrap();
-    let scaled = scale_subject(&setup, &generic, &generic_markers, &static_trial).unwrap();
-    let osim = &scaled.model;
-    let body_mass_kg = setup.mass_kg;
+    // The walk's leg as `genu forces subject01_walk1.trc --scale-setup …` builds it: gait2392
+    // scaled to the static trial (paths[3], named by the set-up), markers placed on its 1–2 s
+    // with the set-up's weights, then those the walk sees.
+    let leg = OsimLeg::scaled(
+        &setup,
+        &generic,
+        &generic_markers,
+        &walk.seen_labels(),
+        Side::Right,
+    )
+    .unwrap();
+    let osim = &leg.model;
+    let body_mass_kg = leg.body_mass_kg.unwrap();
     assert!((body_mass_kg - 72.6).abs() < 1e-9);
-    let msk = walk_model(
-        osim,
-        &scaled.markers,
-        &setup.marker_weights,
-        &static_trial,
-        &walk,
-    );
+    let msk = Model::from_reference(&leg.pose, KneeModel::Spp).unwrap();
     let kin = solve_trial(
         &msk,
         &walk.markers().unwrap(),

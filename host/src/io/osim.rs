@@ -12,7 +12,8 @@
 //!   forces of the joint's coordinates.
 //! - [`markers`]: marker sets (model markers in body frames); [`kinematics`]: body frames in
 //!   the ground at given (or default) coordinate values; [`scale`]: ScaleTool-style scaling to a
-//!   subject.
+//!   subject; [`trial`]: an OpenSim-format trial (`.trc`, ground-reaction `.sto`/`.mot`,
+//!   ExternalLoads) as genu's `Trial`, in its Z-up lab.
 //! - [`OsimError`]: every failure names the file, and the line where there is one.
 //!
 //! # What is read
@@ -41,6 +42,7 @@ pub mod kinematics;
 pub mod markers;
 mod muscle;
 pub mod scale;
+pub mod trial;
 mod xml;
 
 use std::collections::HashMap;

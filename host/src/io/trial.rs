@@ -148,6 +148,14 @@ impl Markers {
         p.iter().all(|c| c.is_finite()).then_some(p)
     }
 
+    /// The labels of the markers seen in at least one frame, in order.
+    pub fn seen_labels(&self) -> Vec<String> {
+        (0..self.labels.len())
+            .filter(|&m| (0..self.frame_count).any(|f| self.get(f, m).is_some()))
+            .map(|m| self.labels[m].clone())
+            .collect()
+    }
+
     /// All frames of one marker (`None` where missing).
     pub fn trajectory(&self, marker: usize) -> Vec<Option<[f64; 3]>> {
         (0..self.frame_count).map(|f| self.get(f, marker)).collect()

@@ -293,8 +293,9 @@ pub fn leg_landmarks(
     })
 }
 
-/// Which segment's markers a body carries (module docs), if any.
-fn segment_of(model: &Model, leg: &LegBodies, body: &str) -> Option<SegmentKind> {
+/// Which segment's markers a body carries (module docs), if any: also which segment a load
+/// applied to the body acts on (an ExternalLoads force on `calcn_r` acts on the right foot).
+pub fn segment_of(model: &Model, leg: &LegBodies, body: &str) -> Option<SegmentKind> {
     if body == leg.pelvis {
         return Some(SegmentKind::Pelvis);
     }

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use genu_host::Side;
 use genu_host::io::implant::body_weight_n;
+use genu_host::io::osim::trial::OpensimTrial;
 use genu_host::io::trial::Trial;
 use genu_host::msk::forces::contact::{self, FORCES_COLUMNS, ForcesRun};
 use genu_host::msk::forces::inverse_dynamics::InverseDynamicsOptions;
@@ -18,6 +19,7 @@ use genu_host::msk::gait::StanceCurve;
 use genu_host::msk::marker_set::MarkerSet;
 use genu_host::msk::newton_euler::KneeLoads;
 use genu_host::msk::orthosis::Orthosis;
+use genu_host::msk::osim_leg::OsimLeg;
 use genu_host::msk::segment_inertia::Sex;
 use genu_host::msk::static_opt::{Solver, StaticOptConfig};
 use serde::Serialize;
@@ -56,9 +58,16 @@ pub struct ModelArgs {
     /// The leg.
     #[arg(long, value_enum, default_value = "right")]
     pub side: Side,
-    /// The OpenSim model of the muscles (gait2392). Default: the data directory's.
+    /// For a C3D trial: the OpenSim model of the muscles (gait2392; default: the data
+    /// directory's). For a .trc trial: the subject's OpenSim model, whose bodies and markers
+    /// give the segments (required); the muscles then come from --muscles.
     #[arg(long, value_name = "OSIM")]
     pub osim: Option<PathBuf>,
+    /// The muscle model of a .trc trial (default: the data directory's gait2392).
+    #[arg(long, value_name = "OSIM")]
+    pub muscles: Option<PathBuf>,
+    #[command(flatten)]
+    pub opensim: OpensimTrialArgs,
     /// Static-optimisation settings (TOML: objective, upper-bound, [weights]). Default:
     /// Moissenet et al. 2014, condition 2.
     #[arg(long, value_name = "TOML")]
@@ -75,13 +84,41 @@ impl ModelArgs {
     /// and leg): the mass from `--mass-kg`, else the file's, else JW's for the default trial
     /// (`default_trial`), else an error; a mass outside the plausible range is refused unless
     /// `--allow-implausible-mass`.
-    pub fn options(&self, trial: &Trial, default_trial: bool) -> Result<InverseDynamicsOptions> {
-        let mass_kg = body_mass_kg(
-            self.mass_kg,
-            self.allow_implausible_mass,
-            trial,
-            default_trial,
-        )?;
+    pub fn options(
+        &self,
+        input: &TrialInput,
+        default_trial: bool,
+    ) -> Result<InverseDynamicsOptions> {
+        let mass_kg = match input {
+            TrialInput::C3d(trial) => body_mass_kg(
+                self.mass_kg,
+                self.allow_implausible_mass,
+                trial,
+                default_trial,
+            )?,
+            TrialInput::Osim { trial, leg } => {
+                let path = trial.trial.source.display();
+                let kg = match (self.mass_kg, leg.body_mass_kg) {
+                    (Some(m), _) => m,
+                    (None, Some(m)) => {
+                        eprintln!("note: {path}: body mass {m} kg from --scale-setup");
+                        m
+                    }
+                    (None, None) => {
+                        return Err(fail(
+                            Exit::Usage,
+                            format_args!(
+                                "{path}: a .trc trial carries no body mass: pass --mass-kg KG \
+                                 (or --scale-setup, whose <mass> is used)"
+                            ),
+                        ));
+                    }
+                };
+                genu_host::msk::body_mass::check_mass_kg(kg, self.allow_implausible_mass)
+                    .map_err(crate::mass::mass_error)?;
+                kg
+            }
+        };
         Ok(InverseDynamicsOptions {
             body_mass_kg: mass_kg,
             side: self.side,
@@ -111,27 +148,198 @@ impl ModelArgs {
         Ok(config)
     }
 
-    /// The muscle model's path.
-    pub fn osim_path(&self) -> PathBuf {
-        self.osim
-            .clone()
-            .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_OSIM))
+    /// The muscle model's path for `trial` (`--osim` for a C3D trial, `--muscles` for a
+    /// .trc one), by default the data directory's gait2392.
+    pub fn osim_path(&self, trial: &TrialInput) -> PathBuf {
+        match trial {
+            TrialInput::C3d(_) => self.osim.clone(),
+            TrialInput::Osim { .. } => self.muscles.clone(),
+        }
+        .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_OSIM))
     }
 
     /// The files these arguments read (never outputs).
     pub fn inputs(&self) -> Vec<PathBuf> {
-        let mut inputs = vec![self.osim_path()];
+        let mut inputs: Vec<PathBuf> = self.osim.iter().chain(&self.muscles).cloned().collect();
+        inputs.push(genu_host::io::data::data_dir().join(DEFAULT_OSIM));
         inputs.extend(self.trajectory.iter().cloned());
         inputs.extend(self.static_opt.iter().cloned());
+        inputs.extend(self.opensim.inputs());
         inputs
     }
 
-    /// The muscle model.
-    pub fn osim(&self) -> Result<genu_host::io::osim::Model> {
-        let path = self.osim_path();
+    /// The muscle model for `trial`.
+    pub fn osim(&self, trial: &TrialInput) -> Result<genu_host::io::osim::Model> {
+        let path = self.osim_path(trial);
         genu_host::io::osim::read(&path)
             .with_context(|| format!("cannot read the muscle model {}", path.display()))
     }
+
+    /// Reads the trial at `path`: a C3D, or a .trc with the OpenSim arguments
+    /// ([`read_input`]); the body mass is then checked as [`ModelArgs::options`] does.
+    pub fn read_input(&self, path: &Path) -> Result<TrialInput> {
+        read_input(
+            path,
+            &self.opensim,
+            self.osim.as_deref(),
+            self.marker_set.as_deref(),
+            self.side,
+            true,
+        )
+    }
+}
+
+/// The OpenSim-format inputs of a `.trc` trial (`genu forces`, `validate`, `kinematics`).
+#[derive(Debug, Default, clap::Args)]
+pub struct OpensimTrialArgs {
+    /// The ground reactions of a .trc trial (OpenSim .sto or .mot, the table its ExternalLoads
+    /// file describes).
+    #[arg(long, value_name = "STO|MOT")]
+    pub grf: Option<PathBuf>,
+    /// Which body each ground reaction of a .trc trial acts on (OpenSim ExternalLoads XML):
+    /// the forces on the leg's foot (talus, calcaneus, toes) are its.
+    #[arg(long, value_name = "XML")]
+    pub external_loads: Option<PathBuf>,
+    /// An OpenSim ScaleTool set-up for a .trc trial: --osim is then the generic model, scaled
+    /// to the set-up's static trial with its markers placed there; the set-up's mass is the
+    /// subject's unless --mass-kg.
+    #[arg(long, value_name = "XML")]
+    pub scale_setup: Option<PathBuf>,
+}
+
+impl OpensimTrialArgs {
+    /// The files given.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        self.grf
+            .iter()
+            .chain(&self.external_loads)
+            .chain(&self.scale_setup)
+            .cloned()
+            .collect()
+    }
+}
+
+/// A trial read: a C3D (path (a)), or an OpenSim-format one with the leg of the subject's model
+/// (path (b)).
+#[derive(Debug, Clone)]
+pub enum TrialInput {
+    /// A C3D file.
+    C3d(Trial),
+    /// A .trc with its ground reactions, and the model's leg.
+    Osim {
+        /// Markers and plates.
+        trial: OpensimTrial,
+        /// The leg.
+        leg: Box<OsimLeg>,
+    },
+}
+
+impl TrialInput {
+    /// The trial.
+    pub fn trial(&self) -> &Trial {
+        match self {
+            Self::C3d(t) => t,
+            Self::Osim { trial, .. } => &trial.trial,
+        }
+    }
+}
+
+/// Whether `path` names an OpenSim marker file (`.trc`, any case).
+pub fn is_trc(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("trc"))
+}
+
+/// Reads the trial at `path`. A `.trc` needs `--osim` (the subject's model; its markers, or
+/// those of `--marker-set MARKERS.xml`, give the segments) and, when `need_loads`, `--grf` and
+/// `--external-loads`; a C3D takes none of the OpenSim arguments (a command-line error).
+pub fn read_input(
+    path: &Path,
+    opensim: &OpensimTrialArgs,
+    osim: Option<&Path>,
+    marker_set: Option<&Path>,
+    side: genu_host::Side,
+    need_loads: bool,
+) -> Result<TrialInput> {
+    if !is_trc(path) {
+        if let Some((flag, _)) = [
+            ("--grf", &opensim.grf),
+            ("--external-loads", &opensim.external_loads),
+            ("--scale-setup", &opensim.scale_setup),
+        ]
+        .into_iter()
+        .find(|(_, v)| v.is_some())
+        {
+            return Err(fail(
+                Exit::Usage,
+                format_args!(
+                    "{flag} is for an OpenSim-format trial (.trc); {} is read as C3D",
+                    path.display()
+                ),
+            ));
+        }
+        return Ok(TrialInput::C3d(read_trial(path)?));
+    }
+    let usage = |what: &str| {
+        fail(
+            Exit::Usage,
+            format_args!("{}: a .trc trial needs {what}", path.display()),
+        )
+    };
+    let osim = osim.ok_or_else(|| {
+        usage("--osim MODEL.osim (the subject's OpenSim model: its bodies and markers give the segments)")
+    })?;
+    let loads = match (&opensim.grf, &opensim.external_loads) {
+        (Some(g), Some(l)) => Some((g, l)),
+        (None, None) if !need_loads => None,
+        (None, _) => {
+            return Err(usage(
+                "--grf GRF.sto|.mot (its ground reactions; with --external-loads)",
+            ));
+        }
+        (Some(_), None) => {
+            return Err(usage(
+                "--external-loads LOADS.xml (which body each ground reaction of --grf acts on)",
+            ));
+        }
+    };
+    if let Some(m) = marker_set
+        && !m.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+    {
+        return Err(fail(
+            Exit::Usage,
+            format_args!(
+                "--marker-set {}: for a .trc trial the marker set is an OpenSim marker set                  (.xml, model markers in body frames); the built-in sets and markers.toml are for C3D",
+                m.display()
+            ),
+        ));
+    }
+    let model = genu_host::io::osim::read(osim)
+        .with_context(|| format!("cannot read the model {}", osim.display()))?;
+    let markers_path = marker_set.unwrap_or(osim);
+    let markers = genu_host::io::osim::markers::read_marker_set(markers_path)
+        .with_context(|| format!("cannot read the marker set of {}", markers_path.display()))?;
+    let trial = match loads {
+        Some((grf, external)) => {
+            genu_host::io::osim::trial::read_opensim_trial(path, grf, external, &model)
+        }
+        None => genu_host::io::osim::trial::read_markers_only(path),
+    }
+    .with_context(|| format!("cannot read {}", path.display()))?;
+    let seen = trial.trial.markers.seen_labels();
+    let leg = match &opensim.scale_setup {
+        Some(setup_path) => {
+            let setup = genu_host::io::osim::scale::read_scale_setup(setup_path)
+                .with_context(|| format!("cannot read {}", setup_path.display()))?;
+            OsimLeg::scaled(&setup, &model, &markers, &seen, side)
+        }
+        None => OsimLeg::new(model, &markers, &seen, side),
+    }
+    .with_context(|| format!("{}: no leg from {}", path.display(), osim.display()))?;
+    Ok(TrialInput::Osim {
+        trial,
+        leg: Box::new(leg),
+    })
 }
 
 /// The body mass (kg) of [`genu_host::msk::body_mass::body_mass_kg`], its note on stderr; a
@@ -162,37 +370,52 @@ pub fn read_trial(path: &Path) -> Result<Trial> {
 /// marker set's resolution did, the muscles left out and the failed frames are reported on
 /// stderr.
 pub fn run_pipeline(
-    trial: &Trial,
+    input: &TrialInput,
     knee: KneeChoice,
     model: &ModelArgs,
     osim: &genu_host::io::osim::Model,
     options: &InverseDynamicsOptions,
 ) -> Result<ForcesRun> {
     let knee_model = knee_model(knee, model.trajectory.as_deref())?;
-    let set = model.marker_set()?;
     let config = model.static_opt()?;
     let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
     let name = knee.name();
     bar.set_message(format!("{name} kinematics"));
     let mut stage = 0;
+    let trial = input.trial();
     let path = trial.source.clone();
-    let run = contact::run_with(
-        trial.clone(),
-        set.as_ref(),
-        knee_model,
-        osim,
-        options,
-        config,
-        |s, done| {
-            if s != stage {
-                stage = s;
-                bar.set_message(format!("{name} static optimisation"));
-                bar.set_length(0);
-            }
-            bar.set_length(bar.length().unwrap_or(0).max(done as u64));
-            bar.set_position(done as u64);
-        },
-    )
+    let progress = |s, done: usize| {
+        if s != stage {
+            stage = s;
+            bar.set_message(format!("{name} static optimisation"));
+            bar.set_length(0);
+        }
+        bar.set_length(bar.length().unwrap_or(0).max(done as u64));
+        bar.set_position(done as u64);
+    };
+    let run = match input {
+        TrialInput::C3d(trial) => {
+            let set = model.marker_set()?;
+            contact::run_with(
+                trial.clone(),
+                set.as_ref(),
+                knee_model,
+                osim,
+                options,
+                config,
+                progress,
+            )
+        }
+        TrialInput::Osim { trial, leg } => contact::run_osim(
+            trial.clone(),
+            leg,
+            knee_model,
+            osim,
+            options,
+            config,
+            progress,
+        ),
+    }
     .with_context(|| format!("{name} knee"))?;
     bar.finish_and_clear();
     crate::kinematics::warn_outliers(&path, &run.trial.trial, &run.trial.kinematics);
@@ -407,8 +630,9 @@ struct OrthosisSummary {
 /// The arguments of `genu forces`.
 #[derive(Debug, clap::Args)]
 pub struct ForcesArgs {
-    /// The C3D trial (Grand Challenge marker set). Default: JW's `gc4-jw/jw_ngait_og3.c3d` in
-    /// the data directory.
+    /// The trial: a C3D (markers and force plates), or an OpenSim .trc with --grf,
+    /// --external-loads and --osim. Default: JW's `gc4-jw/jw_ngait_og3.c3d` in the data
+    /// directory.
     trial: Option<PathBuf>,
     /// The knee joint.
     #[arg(long, value_enum, default_value = "lcp")]
@@ -459,7 +683,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         .trial
         .clone()
         .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_TRIAL));
-    let trial = read_trial(&trial_path)?;
+    let trial = args.model.read_input(&trial_path)?;
     let mut options = args
         .model
         .options(&trial, is_default_trial(args.trial.as_deref()))?;
@@ -477,7 +701,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
     if let Some(stream_path) = &args.stream {
         outputs.file(stream_path)?;
     }
-    let osim = args.model.osim()?;
+    let osim = args.model.osim(&trial)?;
     let forces = run_pipeline(&trial, args.knee, &args.model, &osim, &options)?;
     let d = &forces.trial.dynamics;
     let mass_kg = options.body_mass_kg;

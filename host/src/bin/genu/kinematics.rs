@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use genu_host::Side;
-use genu_host::io::c3d::read_c3d;
 use genu_host::io::implant::read_implant_csv;
 use genu_host::io::trial::DEFAULT_COP_THRESHOLD_N;
 use genu_host::msk::angles::leg_angles;
@@ -43,7 +42,9 @@ struct KinematicsSummary {
 /// The arguments of `genu kinematics`.
 #[derive(Debug, clap::Args)]
 pub struct KinematicsArgs {
-    /// The C3D trial (Grand Challenge marker set).
+    /// The trial: a C3D (markers and force plates), or an OpenSim .trc with --osim (its
+    /// model's bodies and markers give the segments; --grf and --external-loads for the
+    /// stance).
     trial: PathBuf,
     /// The implant CSV of the same trial: compare knee flexion with its goniometer (`GON`).
     #[arg(long, value_name = "CSV")]
@@ -69,8 +70,12 @@ pub struct KinematicsArgs {
     marker_set: Option<PathBuf>,
     /// The OpenSim model `<stem>_ik.mot` is written for: only its coordinates among gait2392's
     /// names are written (a note names the others). Default: gait2392's names, all of them.
+    /// For a .trc trial, the subject's model (required): its bodies and markers give the
+    /// segments.
     #[arg(long, value_name = "OSIM")]
     osim: Option<PathBuf>,
+    #[command(flatten)]
+    opensim: crate::forces::OpensimTrialArgs,
 }
 
 /// A goniometer whose reading spans less than this over a trial is taken as absent or stuck:
@@ -152,22 +157,45 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
     };
     let segments_path = outputs.file(dir.join(format!("{stem}_segments.csv")))?;
     let residuals_path = outputs.file(dir.join(format!("{stem}_marker_residuals.csv")))?;
-    let trial =
-        read_c3d(&args.trial).with_context(|| format!("cannot read {}", args.trial.display()))?;
-    let set = args
-        .marker_set
-        .as_deref()
-        .map(MarkerSet::named_or_read)
-        .transpose()
-        .context("--marker-set")?;
-    let labels = genu_host::msk::marker_set::resolve(&trial.markers, set.as_ref(), side)
-        .map_err(FromMarkersError::from)
-        .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
-    for note in &labels.notes {
-        eprintln!("note: {}: {note}", args.trial.display());
+    let input = crate::forces::read_input(
+        &args.trial,
+        &args.opensim,
+        args.osim.as_deref(),
+        args.marker_set.as_deref(),
+        side,
+        false,
+    )?;
+    for input in args.opensim.inputs() {
+        outputs.input(&input);
     }
-    let (pose, _) = reference_from_markers(&trial.markers, &labels, side)
-        .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
+    let (trial, pose, foot, osim_leg) = match input {
+        crate::forces::TrialInput::C3d(trial) => {
+            let set = args
+                .marker_set
+                .as_deref()
+                .map(MarkerSet::named_or_read)
+                .transpose()
+                .context("--marker-set")?;
+            let labels = genu_host::msk::marker_set::resolve(&trial.markers, set.as_ref(), side)
+                .map_err(FromMarkersError::from)
+                .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
+            for note in &labels.notes {
+                eprintln!("note: {}: {note}", args.trial.display());
+            }
+            let (pose, _) = reference_from_markers(&trial.markers, &labels, side)
+                .with_context(|| format!("{}: no reference pose", args.trial.display()))?;
+            (trial, pose, labels.foot, None)
+        }
+        crate::forces::TrialInput::Osim { trial, leg } => {
+            let leg_trial = leg.leg_trial(trial);
+            for note in &leg_trial.notes {
+                eprintln!("note: {}: {note}", args.trial.display());
+            }
+            let pose = leg.pose.clone();
+            let foot = leg.foot_markers();
+            (leg_trial.trial, pose, foot, Some(leg))
+        }
+    };
     let model = Model::from_reference(&pose, knee).context("cannot build the model")?;
 
     let total = trial.frame_count();
@@ -240,39 +268,21 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         mot.write_sto(tmp, &title, Time::First, Some(true))
     })?;
 
-    // The same leg as OpenSim coordinates (gait2392's names, units and signs), for its tools.
-    let names = opensim_coordinates::coordinate_names(side);
-    let ik: Vec<[f64; opensim_coordinates::COORDINATES]> = k
-        .frames
-        .iter()
-        .map(|f| {
-            let pelvis = model.segment_frame(&f.q, 0);
-            match (pelvis, leg_angles(&model, &f.q)) {
-                (Ok(p), Ok(a)) if f.status.is_solved() => opensim_coordinates::coordinates(&p, &a),
-                _ => [f64::NAN; opensim_coordinates::COORDINATES],
-            }
-        })
-        .collect();
-    let mut ik_table =
-        Columns::new([("time", (0..total).map(|f| trial.frame_time_s(f)).collect())]);
-    let mut missing = Vec::new();
-    for (c, name) in names.iter().enumerate() {
-        if let Some(osim) = &osim_model
-            && osim.coordinate(name).is_err()
-        {
-            missing.push(name.as_str());
-            continue;
-        }
-        ik_table.push(name.clone(), ik.iter().map(|x| x[c]).collect());
-    }
-    if let (Some(path), false) = (&args.osim, missing.is_empty()) {
-        eprintln!(
-            "note: {}: no coordinate {}: left out of {}",
-            path.display(),
-            missing.join(", "),
-            ik_path.display()
-        );
-    }
+    // The same leg as OpenSim coordinates (gait2392's names, units and signs), for its tools;
+    // for a .trc trial, the subject model's own coordinates (path (b)).
+    let times: Vec<f64> = (0..total).map(|f| trial.frame_time_s(f)).collect();
+    let ik_table = match &osim_leg {
+        Some(leg) => osim_ik_table(leg, &model, &k, times)?,
+        None => gait2392_ik_table(
+            &model,
+            &k,
+            times,
+            side,
+            osim_model.as_ref(),
+            &args.osim,
+            &ik_path,
+        ),
+    };
     let title = format!("{stem} genu kinematics as OpenSim coordinates");
     outputs.stage(&ik_path, |tmp| {
         ik_table.write_sto(tmp, &title, Time::First, Some(true))
@@ -319,7 +329,6 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         Ok(())
     })?;
 
-    let foot: Vec<String> = labels.foot.clone();
     let foot: Vec<&str> = foot.iter().map(String::as_str).collect();
     let stance = detect_stance(&trial, &foot, DEFAULT_COP_THRESHOLD_N);
     let finite: Vec<f64> = rms.iter().copied().filter(|x| x.is_finite()).collect();
@@ -384,4 +393,97 @@ pub fn run(args: &KinematicsArgs) -> Result<()> {
         eprintln!("{}", serde_json::to_string_pretty(&summary)?);
     }
     Ok(())
+}
+
+/// `<stem>_ik.mot`'s columns for path (a): gait2392's names ([`opensim_coordinates`]), those
+/// of `osim` only when given.
+fn gait2392_ik_table(
+    model: &Model,
+    k: &genu_host::msk::mko::Kinematics,
+    times: Vec<f64>,
+    side: Side,
+    osim_model: Option<&genu_host::io::osim::Model>,
+    osim_path: &Option<PathBuf>,
+    ik_path: &Path,
+) -> Columns {
+    let names = opensim_coordinates::coordinate_names(side);
+    let ik: Vec<[f64; opensim_coordinates::COORDINATES]> = k
+        .frames
+        .iter()
+        .map(|f| {
+            let pelvis = model.segment_frame(&f.q, 0);
+            match (pelvis, leg_angles(model, &f.q)) {
+                (Ok(p), Ok(a)) if f.status.is_solved() => opensim_coordinates::coordinates(&p, &a),
+                _ => [f64::NAN; opensim_coordinates::COORDINATES],
+            }
+        })
+        .collect();
+    let mut ik_table = Columns::new([("time", times)]);
+    let mut missing = Vec::new();
+    for (c, name) in names.iter().enumerate() {
+        if let Some(osim) = osim_model
+            && osim.coordinate(name).is_err()
+        {
+            missing.push(name.as_str());
+            continue;
+        }
+        ik_table.push(name.clone(), ik.iter().map(|x| x[c]).collect());
+    }
+    if let (Some(path), false) = (osim_path, missing.is_empty()) {
+        eprintln!(
+            "note: {}: no coordinate {}: left out of {}",
+            path.display(),
+            missing.join(", "),
+            ik_path.display()
+        );
+    }
+    ik_table
+}
+
+/// `<stem>_ik.mot`'s columns for path (b): the subject model's own coordinates of the
+/// ground–pelvis joint, hip, knee and ankle ([`genu_host::msk::osim_leg::CoordinateMap`]),
+/// degrees and metres; NaN where a frame is not solved.
+fn osim_ik_table(
+    leg: &genu_host::msk::osim_leg::OsimLeg,
+    model: &Model,
+    k: &genu_host::msk::mko::Kinematics,
+    times: Vec<f64>,
+) -> Result<Columns> {
+    let map = genu_host::msk::osim_leg::CoordinateMap::new(leg, model)
+        .context("the model's coordinates")?;
+    let g = opensim_coordinates::GROUND_FROM_LAB;
+    let ground_from_lab = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+        g[0][0], g[0][1], g[0][2], g[1][0], g[1][1], g[1][2], g[2][0], g[2][1], g[2][2],
+    ));
+    let values: Vec<Option<Vec<genu_host::msk::osim_leg::CoordinateValue>>> = k
+        .frames
+        .iter()
+        .map(|f| {
+            f.status
+                .is_solved()
+                .then(|| map.at(model, &f.q, &ground_from_lab))
+                .flatten()
+        })
+        .collect();
+    let template = values.iter().flatten().next().cloned().unwrap_or_default();
+    let mut table = Columns::new([("time", times)]);
+    for (c, v) in template.iter().enumerate() {
+        let scale = if v.rotational {
+            180.0 / std::f64::consts::PI
+        } else {
+            1.0
+        };
+        table.push(
+            v.name.clone(),
+            values
+                .iter()
+                .map(|x| {
+                    x.as_ref()
+                        .and_then(|x| x.get(c))
+                        .map_or(f64::NAN, |x| x.value * scale)
+                })
+                .collect(),
+        );
+    }
+    Ok(table)
 }

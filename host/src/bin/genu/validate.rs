@@ -31,7 +31,8 @@ pub const DEFAULT_IMPLANT: &str = "gc4-jw/jw_ngait_og3_knee_forces.csv";
 /// The arguments of `genu validate`.
 #[derive(Debug, clap::Args)]
 pub struct ValidateArgs {
-    /// The C3D trial (Grand Challenge marker set). Default: JW's og3 in the data directory.
+    /// The trial: a C3D, or an OpenSim .trc with --grf, --external-loads and --osim.
+    /// Default: JW's og3 in the data directory.
     trial: Option<PathBuf>,
     /// The implant's measured forces of the same trial (GC4 CSV). Default: JW og3's, when the
     /// trial is the default one.
@@ -222,7 +223,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         }
     }
     // Every option and output is checked before the first model runs.
-    let trial_data = crate::forces::read_trial(&trial)?;
+    let trial_data = args.model.read_input(&trial)?;
     let options = args.model.options(
         &trial_data,
         crate::forces::is_default_trial(args.trial.as_deref()),
@@ -251,7 +252,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         planned.insert(knee.name(), (forces, curves, plots));
     }
     let csv = outputs.file(dir.join(format!("{stem}_validation.csv")))?;
-    let osim = args.model.osim()?;
+    let osim = args.model.osim(&trial_data)?;
     let bw = body_weight_n(mass_kg);
 
     let mut summary: BTreeMap<String, Entry> = BTreeMap::new();

@@ -592,14 +592,45 @@ pub fn run_with(
     config: StaticOptConfig,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<ForcesRun, ForcesError> {
-    let path = trial.source.clone();
     let trial = run_trial_with(trial, set, knee, options, |done| progress(0, done))?;
-    let leg = Leg::from_labels(osim, &trial.trial.markers, &trial.labels, options.side).map_err(
-        |source| ForcesError::MuscleModel {
-            path: path.clone(),
-            source: Box::new(source),
-        },
-    )?;
+    finish(trial, osim, options, config, progress)
+}
+
+/// [`run_with`] on an OpenSim-format trial with the leg of the subject's OpenSim model
+/// ([`super::inverse_dynamics::run_trial_osim`]); the muscles of `muscles` (gait2392) on the
+/// model's reference pose ([`Leg::from_reference`]).
+pub fn run_osim(
+    trial: crate::io::osim::trial::OpensimTrial,
+    leg: &crate::msk::osim_leg::OsimLeg,
+    knee: KneeModel,
+    muscles: &crate::io::osim::Model,
+    options: &InverseDynamicsOptions,
+    config: StaticOptConfig,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<ForcesRun, ForcesError> {
+    let trial = super::inverse_dynamics::run_trial_osim(trial, leg, knee, options, |done| {
+        progress(0, done)
+    })?;
+    finish(trial, muscles, options, config, progress)
+}
+
+/// The muscles on the leg of `trial` and the contact forces of its stance.
+fn finish(
+    trial: TrialRun,
+    osim: &crate::io::osim::Model,
+    options: &InverseDynamicsOptions,
+    config: StaticOptConfig,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<ForcesRun, ForcesError> {
+    let path = trial.trial.source.clone();
+    let leg = match &trial.osim_leg {
+        Some(l) => Leg::from_reference(osim, &l.pose, &l.other_hip_m),
+        None => Leg::from_labels(osim, &trial.trial.markers, &trial.labels, options.side),
+    }
+    .map_err(|source| ForcesError::MuscleModel {
+        path: path.clone(),
+        source: Box::new(source),
+    })?;
     let contact = contact_forces(&trial, &leg.muscles, options, config, |done| {
         progress(1, done)
     })?;

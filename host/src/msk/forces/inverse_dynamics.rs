@@ -39,6 +39,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::Side;
 use crate::io::c3d::{C3dError, read_c3d};
+use crate::io::osim::trial::OpensimTrial;
 use crate::io::trial::{DEFAULT_COP_THRESHOLD_N, Trial};
 use crate::io::trial::{GroundReactionError, Wrench, filtered_ground_reaction};
 use crate::msk::MskError;
@@ -53,6 +54,7 @@ use crate::msk::mko::{FrameStatus, Kinematics, MkoError, MkoOptions, solve_trial
 use crate::msk::model::{KneeModel, Model, ModelError};
 use crate::msk::newton_euler::{KneeLoads, SegmentMotion, knee_loads_with};
 use crate::msk::orthosis::{BraceLoads, Orthosis, OrthosisError};
+use crate::msk::osim_leg::{LegTrial, OsimLeg};
 use crate::msk::reference::SegmentKind;
 use crate::msk::segment::Q;
 use crate::msk::segment_inertia::{Sex, dumas2007};
@@ -145,6 +147,20 @@ pub enum ForcesError {
         side: &'static str,
         /// The threshold used (N).
         threshold_n: f64,
+    },
+    /// No external force of an OpenSim-format trial acts on the leg's foot.
+    #[error(
+        "{}: no external force acts on the {side} foot (the ExternalLoads apply forces to {bodies}); \
+         check the ExternalLoads file or --side",
+        path.display()
+    )]
+    NoFootForce {
+        /// The trial.
+        path: PathBuf,
+        /// "right" or "left".
+        side: &'static str,
+        /// The bodies the forces act on.
+        bodies: String,
     },
     /// The stance plate has no usable geometry.
     #[error("{}: force plate {plate} has degenerate corners", path.display())]
@@ -530,6 +546,9 @@ pub struct TrialRun {
     pub dynamics: KneeInverseDynamics,
     /// The marker labels used, and what resolving the marker set did.
     pub labels: MarkerLabels,
+    /// Path (b): the OpenSim model's leg the model was built from ([`run_trial_osim`]);
+    /// `None` for path (a).
+    pub osim_leg: Option<OsimLeg>,
 }
 
 /// Reads the C3D at `path` and runs the whole pipeline (module docs) with the first built-in
@@ -555,7 +574,7 @@ pub fn run_trial_with(
 ) -> Result<TrialRun, ForcesError> {
     let path = trial.source.clone();
     let path = path.as_path();
-    let mut labels =
+    let labels =
         crate::msk::marker_set::resolve(&trial.markers, set, options.side).map_err(|e| {
             ForcesError::Reference {
                 path: path.to_path_buf(),
@@ -569,7 +588,76 @@ pub fn run_trial_with(
                 source,
             }
         })?;
-    let model = Model::from_reference(&pose, knee).map_err(|source| ForcesError::Model {
+    let foot = labels.foot.clone();
+    run_reference(trial, &pose, &foot, labels, None, knee, options, progress)
+}
+
+/// The whole pipeline (module docs) on an OpenSim-format trial (`.trc`, ground reactions and
+/// ExternalLoads, [`crate::io::osim::trial`]) with the leg of the subject's OpenSim model
+/// (path (b), [`OsimLeg`]): the plates whose force acts on the leg's foot bodies (talus,
+/// calcaneus, toes) are the leg's, the others are left out; the foot's markers find its
+/// stance among them. [`TrialRun::labels`] then holds only the marker set's name, the foot
+/// markers and the notes (path (a)'s roles do not apply).
+pub fn run_trial_osim(
+    trial: OpensimTrial,
+    leg: &OsimLeg,
+    knee: KneeModel,
+    options: &InverseDynamicsOptions,
+    progress: impl FnMut(usize),
+) -> Result<TrialRun, ForcesError> {
+    let LegTrial {
+        trial,
+        notes,
+        forces_on_foot,
+        bodies,
+    } = leg.leg_trial(trial);
+    if forces_on_foot == 0 {
+        return Err(ForcesError::NoFootForce {
+            path: trial.source.clone(),
+            side: options.side.name(),
+            bodies: bodies.join(", "),
+        });
+    }
+    let foot = leg.foot_markers();
+    let labels = MarkerLabels {
+        pelvis_landmarks: Default::default(),
+        pelvis_extra: Vec::new(),
+        thigh: Vec::new(),
+        shank: Vec::new(),
+        foot: foot.clone(),
+        heel: String::new(),
+        toes: Default::default(),
+        set: leg.pose.source.clone(),
+        notes,
+    };
+    run_reference(
+        trial,
+        &leg.pose,
+        &foot,
+        labels,
+        Some(leg.clone()),
+        knee,
+        options,
+        progress,
+    )
+}
+
+/// Kinematics and inverse dynamics of `trial` on the model of `pose` (module docs), the
+/// stance found with the `foot` markers.
+#[allow(clippy::too_many_arguments)]
+fn run_reference(
+    trial: Trial,
+    pose: &crate::msk::reference::ReferencePose,
+    foot: &[String],
+    mut labels: MarkerLabels,
+    osim_leg: Option<OsimLeg>,
+    knee: KneeModel,
+    options: &InverseDynamicsOptions,
+    progress: impl FnMut(usize),
+) -> Result<TrialRun, ForcesError> {
+    let path = trial.source.clone();
+    let path = path.as_path();
+    let model = Model::from_reference(pose, knee).map_err(|source| ForcesError::Model {
         path: path.to_path_buf(),
         source,
     })?;
@@ -585,7 +673,7 @@ pub fn run_trial_with(
         }
         None => (trial, kinematics),
     };
-    let foot: Vec<&str> = labels.foot.iter().map(String::as_str).collect();
+    let foot: Vec<&str> = foot.iter().map(String::as_str).collect();
     let dynamics = knee_inverse_dynamics(&trial, &model, &kinematics, &foot, options)?;
     Ok(TrialRun {
         trial,
@@ -593,5 +681,6 @@ pub fn run_trial_with(
         kinematics,
         dynamics,
         labels,
+        osim_leg,
     })
 }
