@@ -1,7 +1,8 @@
 """OpenSim accepts genu's kinematics: gait2392 driven by `genu kinematics`' `<stem>_ik.mot`.
 
 Runs where OpenSim's Python package is installed (``pip install opensim``: the 4.6 wheel
-installs from PyPI on Linux x86_64 and CPython 3.11). Not part of `.ci/run`:
+installs from PyPI on Linux x86_64 and CPython 3.11). `.ci/run` runs it in a fresh venv (its
+"OpenSim check" step); by hand:
 
     cargo build --release -p genu-host --bin genu
     python3 -m venv /tmp/osim && /tmp/osim/bin/pip install opensim numpy
@@ -19,11 +20,19 @@ installs from PyPI on Linux x86_64 and CPython 3.11). Not part of `.ci/run`:
 4. runs OpenSim's InverseDynamicsTool on the motion, which must succeed and write its
    generalised forces (``knee_angle_r_moment``, ...).
 
-Not done here (issue 19's acceptance asks for it): comparing OpenSim's knee moment with genu's
-over stance within 0.1 N·m/kg needs the trial's ground reaction as OpenSim external loads and
-a gait2392 scaled to the subject, which genu does not write yet; without them the tool's
-moments are those of the generic model with no ground reaction (step 4 checks only that
-OpenSim runs it).
+Then the peer check of issue 19 on subject01 walk1 (gait2392's example trial), now an
+OpenSim-format trial genu runs itself (``--scale-setup``: gait2392 scaled to the static trial,
+markers placed, as OpenSim's ScaleTool and MarkerPlacer do):
+
+5. ``genu kinematics`` and ``genu forces --knee spp`` on ``subject01_walk1.trc`` with its
+   ``.mot`` ground reactions and ExternalLoads: ``<stem>_ik.mot`` holds gait2392's own
+   coordinates of the solved leg, ``<stem>_knee_loads.csv`` genu's knee flexion moment;
+6. OpenSim's ScaleTool scales gait2392 with the same set-up (``subject01_Setup_Scale.xml``,
+   model scaling only); every column of the ``.mot`` must name one of its coordinates;
+7. OpenSim's InverseDynamicsTool runs on genu's ``.mot`` with the trial's ground reactions
+   (ExternalLoads), 6 Hz as genu; its ``knee_angle_r_moment`` (internal extension moment) is
+   compared with genu's ``kfm_nm`` (external flexion moment: the same sign) over the right
+   stance in N·m/kg of the set-up's 72.6 kg: RMS ≤ 0.1 N·m/kg (issue 19's acceptance).
 """
 
 from __future__ import annotations
@@ -106,8 +115,99 @@ def main() -> int:
         moment = result.getDependentColumn("knee_angle_r_moment").to_numpy()
         print(f"InverseDynamicsTool: {result.getNumRows()} rows, knee_angle_r_moment "
               f"{moment.min():.1f}..{moment.max():.1f} N·m (generic model, no ground reaction)")
+    subject01()
     print("opensim_check: OK")
     return 0
+
+
+def subject01() -> None:
+    """Steps 5–7 (module docs)."""
+    g = DATA / "gait2392"
+    files = {
+        "trc": g / "subject01_walk1.trc",
+        "grf": g / "subject01_walk1_grf.mot",
+        "loads": g / "subject01_walk1_grf.xml",
+        "model": g / "gait2392_thelen2003muscle.osim",
+        "markers": g / "gait2392_Scale_MarkerSet.xml",
+        "setup": g / "subject01_Setup_Scale.xml",
+        "static": g / "subject01_static.trc",
+    }
+    for p in files.values():
+        assert p.exists(), f"missing: {p}"
+    with tempfile.TemporaryDirectory() as tmp:
+        common = [str(files["trc"]), "--grf", str(files["grf"]),
+                  "--external-loads", str(files["loads"]), "--osim", str(files["model"]),
+                  "--marker-set", str(files["markers"]), "--scale-setup", str(files["setup"]),
+                  "--knee", "spp", "--out", tmp]
+        subprocess.run([str(GENU), "kinematics", *common], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run([str(GENU), "forces", *common], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        mot = Path(tmp) / "subject01_walk1_ik.mot"
+
+        # OpenSim's own scaling of gait2392 with the set-up genu used.
+        scale = osim.ScaleTool(str(files["setup"]))
+        maker = scale.getGenericModelMaker()
+        maker.setModelFileName(str(files["model"]))
+        maker.setMarkerSetFileName(str(files["markers"]))
+        scaler = scale.getModelScaler()
+        scaler.setMarkerFileName(str(files["static"]))
+        scaled_path = Path(tmp) / "subject01_scaled.osim"
+        scaler.setOutputModelFileName(str(scaled_path))
+        scale.getMarkerPlacer().setApply(False)
+        model = scale.createModel()
+        assert model is not None, "ScaleTool could not load gait2392"
+        state = model.initSystem()
+        assert scaler.processModel(model, "", scale.getSubjectMass()), \
+            "ScaleTool's model scaler failed"
+        model.printToXML(str(scaled_path))
+
+        model = osim.Model(str(scaled_path))
+        state = model.initSystem()
+        coordinates = {model.getCoordinateSet().get(i).getName()
+                       for i in range(model.getCoordinateSet().getSize())}
+        table = osim.TimeSeriesTable(str(mot))
+        labels = list(table.getColumnLabels())
+        unknown = [c for c in labels if c not in coordinates]
+        assert not unknown, f"columns that are not gait2392 coordinates: {unknown}"
+        print(f"subject01 {mot.name}: {len(labels)} columns, each a coordinate of the scaled "
+              f"gait2392: {labels}")
+        times = np.array(table.getIndependentColumn())
+
+        # The ExternalLoads with its data file's absolute path (the tool reads it from there).
+        loads_text = files["loads"].read_text()
+        loads_text = loads_text.replace("subject01_walk1_grf.mot", str(files["grf"]))
+        loads = Path(tmp) / "loads.xml"
+        loads.write_text(loads_text)
+        idt = osim.InverseDynamicsTool()
+        idt.setModel(model)
+        idt.setCoordinatesFileName(str(mot))
+        idt.setExternalLoadsFileName(str(loads))
+        idt.setLowpassCutoffFrequency(6.0)
+        idt.setStartTime(float(times[0]))
+        idt.setEndTime(float(times[-1]))
+        idt.setResultsDir(tmp)
+        idt.setOutputGenForceFileName("subject01_id.sto")
+        excluded = osim.ArrayStr()
+        excluded.append("Muscles")
+        idt.setExcludedForces(excluded)
+        assert idt.run(), "OpenSim's InverseDynamicsTool failed"
+        result = osim.TimeSeriesTable(str(Path(tmp) / "subject01_id.sto"))
+        t_id = np.array(result.getIndependentColumn())
+        theirs = result.getDependentColumn("knee_angle_r_moment").to_numpy()
+
+        loads_csv = np.genfromtxt(Path(tmp) / "subject01_walk1_knee_loads.csv", delimiter=",",
+                                  names=True)
+        stance = np.isfinite(loads_csv["stance_pct"])
+        mass_kg = 72.6
+        opensim_at = np.interp(loads_csv["time_s"], t_id, theirs)
+        d = (loads_csv["kfm_nm"] - opensim_at)[stance] / mass_kg
+        rms, bias = float(np.sqrt(np.mean(d ** 2))), float(np.mean(d))
+        r = float(np.corrcoef(loads_csv["kfm_nm"][stance], opensim_at[stance])[0, 1])
+        print(f"subject01 walk1 knee moment, genu vs OpenSim's InverseDynamicsTool on genu's "
+              f"kinematics over {stance.sum()} stance frames: RMS {rms:.3f} N·m/kg "
+              f"(mean {bias:+.3f}), r {r:.3f}")
+        assert rms <= 0.1, f"knee moment RMS {rms:.3f} N·m/kg > 0.1"
 
 
 if __name__ == "__main__":
