@@ -65,14 +65,7 @@ def main() -> int:
 
         model = osim.Model(str(model_path))
         state = model.initSystem()
-        coordinates = {model.getCoordinateSet().get(i).getName()
-                       for i in range(model.getCoordinateSet().getSize())}
-
-        table = osim.TimeSeriesTable(str(mot))
-        labels = list(table.getColumnLabels())
-        unknown = [c for c in labels if c not in coordinates]
-        assert not unknown, f"columns that are not gait2392 coordinates: {unknown}"
-        assert table.getTableMetaDataAsString("inDegrees") == "yes"
+        table, labels = columns_are_coordinates(model, mot)
         print(f"{mot.name}: {len(labels)} columns, every one a gait2392 coordinate: {labels}")
 
         times = np.array(table.getIndependentColumn())
@@ -120,6 +113,19 @@ def main() -> int:
     return 0
 
 
+def columns_are_coordinates(model, mot: Path):
+    """The `.mot` as OpenSim reads it and its labels, each of which must name a coordinate of
+    `model`, in degrees."""
+    coordinates = {model.getCoordinateSet().get(i).getName()
+                   for i in range(model.getCoordinateSet().getSize())}
+    table = osim.TimeSeriesTable(str(mot))
+    labels = list(table.getColumnLabels())
+    unknown = [c for c in labels if c not in coordinates]
+    assert not unknown, f"columns that are not gait2392 coordinates: {unknown}"
+    assert table.getTableMetaDataAsString("inDegrees") == "yes"
+    return table, labels
+
+
 def subject01() -> None:
     """Steps 5–7 (module docs)."""
     g = DATA / "gait2392"
@@ -157,19 +163,14 @@ def subject01() -> None:
         scale.getMarkerPlacer().setApply(False)
         model = scale.createModel()
         assert model is not None, "ScaleTool could not load gait2392"
-        state = model.initSystem()
+        model.initSystem()
         assert scaler.processModel(model, "", scale.getSubjectMass()), \
             "ScaleTool's model scaler failed"
         model.printToXML(str(scaled_path))
 
         model = osim.Model(str(scaled_path))
-        state = model.initSystem()
-        coordinates = {model.getCoordinateSet().get(i).getName()
-                       for i in range(model.getCoordinateSet().getSize())}
-        table = osim.TimeSeriesTable(str(mot))
-        labels = list(table.getColumnLabels())
-        unknown = [c for c in labels if c not in coordinates]
-        assert not unknown, f"columns that are not gait2392 coordinates: {unknown}"
+        model.initSystem()
+        table, labels = columns_are_coordinates(model, mot)
         print(f"subject01 {mot.name}: {len(labels)} columns, each a coordinate of the scaled "
               f"gait2392: {labels}")
         times = np.array(table.getIndependentColumn())

@@ -33,8 +33,14 @@ fn dm_files() -> Option<Vec<PathBuf>> {
 
 /// `genu forces` on DM og1 with `extra` arguments.
 fn dm_forces(p: &[PathBuf], out: &Path, extra: &[&str]) -> std::process::Command {
+    dm("forces", p, out, extra)
+}
+
+/// `genu SUBCOMMAND` on DM og1 (its markers, ground reactions, loads, model and marker set)
+/// with `extra` arguments.
+fn dm(subcommand: &str, p: &[PathBuf], out: &Path, extra: &[&str]) -> std::process::Command {
     let mut cmd = genu();
-    cmd.arg("forces")
+    cmd.arg(subcommand)
         .arg(&p[0])
         .arg("--grf")
         .arg(&p[1])
@@ -106,22 +112,7 @@ fn dm_og1_through_the_trc_path_with_lcp_and_spp() {
         assert_dm_run(&j);
     }
     // The kinematics alone, the same way.
-    let j = json(
-        genu()
-            .arg("kinematics")
-            .arg(&p[0])
-            .arg("--grf")
-            .arg(&p[1])
-            .arg("--external-loads")
-            .arg(&p[2])
-            .arg("--osim")
-            .arg(&p[3])
-            .arg("--marker-set")
-            .arg(&p[4])
-            .arg("--out")
-            .arg(dir.path())
-            .arg("--json"),
-    );
+    let j = json(&mut dm("kinematics", &p, dir.path(), &["--json"]));
     assert_eq!(j["frames"], 381);
     assert_eq!(j["frames_solved"], 381);
     assert!(j["max_constraint_residual"].as_f64().unwrap() <= 1e-9);
