@@ -120,14 +120,23 @@ fn dm_og1_through_the_trc_path_with_lcp_and_spp() {
     // Its .mot in DM.osim's own coordinates (DM names them hip_flex_r, knee_flex_r, …), a gait
     // cycle's knee: near extension at heel strike, about 60° in swing.
     let ik = genu_host::io::sto::read_sto(dir.path().join("DM_ngait_og1_new_ik.mot")).unwrap();
-    for c in ["pelvis_tx", "pelvis_rot", "hip_flex_r", "knee_flex_r", "ankle_flex_r"] {
+    for c in [
+        "pelvis_tx",
+        "pelvis_rot",
+        "hip_flex_r",
+        "knee_flex_r",
+        "ankle_flex_r",
+    ] {
         assert!(ik.column(c).is_some(), "{c} in {:?}", ik.labels);
     }
     let knee = ik.column("knee_flex_r").unwrap();
     let (lo, hi) = knee
         .iter()
         .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
-    assert!(lo < 10.0 && (50.0..75.0).contains(&hi), "knee_flex_r {lo}..{hi}°");
+    assert!(
+        lo < 10.0 && (50.0..75.0).contains(&hi),
+        "knee_flex_r {lo}..{hi}°"
+    );
 }
 
 /// Reads a `.sto`'s `column` with its times.

@@ -101,7 +101,7 @@ impl ModelArgs {
                 let kg = match (self.mass_kg, leg.body_mass_kg) {
                     (Some(m), _) => m,
                     (None, Some(m)) => {
-                        eprintln!("note: {path}: body mass {m} kg from --scale-setup");
+                        errln!("note: {path}: body mass {m} kg from --scale-setup");
                         m
                     }
                     (None, None) => {
@@ -354,7 +354,7 @@ pub fn body_mass_kg(
         genu_host::msk::body_mass::body_mass_kg(given, allow_implausible, trial, default_trial)
             .map_err(crate::mass::mass_error)?;
     if let Some(note) = &mass.note {
-        eprintln!("note: {note}");
+        errln!("note: {note}");
     }
     Ok(mass.kg)
 }
@@ -376,18 +376,36 @@ pub fn run_pipeline(
     osim: &genu_host::io::osim::Model,
     options: &InverseDynamicsOptions,
 ) -> Result<ForcesRun> {
+    let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
+    let run = run_pipeline_on(input, knee, model, osim, options, &bar, "");
+    bar.finish_and_clear();
+    run
+}
+
+/// [`run_pipeline`] on `bar` (its message `label` then the stage, its length and position the
+/// frames of the stage), which it leaves running; the reports go to stderr around it.
+pub fn run_pipeline_on(
+    input: &TrialInput,
+    knee: KneeChoice,
+    model: &ModelArgs,
+    osim: &genu_host::io::osim::Model,
+    options: &InverseDynamicsOptions,
+    bar: &indicatif::ProgressBar,
+    label: &str,
+) -> Result<ForcesRun> {
     let knee_model = knee_model(knee, model.trajectory.as_deref())?;
     let config = model.static_opt()?;
-    let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
     let name = knee.name();
-    bar.set_message(format!("{name} kinematics"));
+    bar.set_length(0);
+    bar.set_position(0);
+    bar.set_message(format!("{label}{name} kinematics"));
     let mut stage = 0;
     let trial = input.trial();
     let path = trial.source.clone();
     let progress = |s, done: usize| {
         if s != stage {
             stage = s;
-            bar.set_message(format!("{name} static optimisation"));
+            bar.set_message(format!("{label}{name} static optimisation"));
             bar.set_length(0);
         }
         bar.set_length(bar.length().unwrap_or(0).max(done as u64));
@@ -417,19 +435,20 @@ pub fn run_pipeline(
         ),
     }
     .with_context(|| format!("{name} knee"))?;
-    bar.finish_and_clear();
-    crate::kinematics::warn_outliers(&path, &run.trial.trial, &run.trial.kinematics);
-    for note in &run.trial.labels.notes {
-        eprintln!("note: {}: {note}", path.display());
-    }
-    for m in &run.leg.skipped {
-        eprintln!("warning: {name}: left out of the model: {m}");
-    }
-    for f in &run.contact.frames {
-        if let Err(e) = &f.outcome {
-            eprintln!("warning: {name}: {}: {e}", path.display());
+    bar.suspend(|| {
+        crate::kinematics::warn_outliers(&path, &run.trial.trial, &run.trial.kinematics);
+        for note in &run.trial.labels.notes {
+            errln!("note: {}: {note}", path.display());
         }
-    }
+        for m in &run.leg.skipped {
+            errln!("warning: {name}: left out of the model: {m}");
+        }
+        for f in &run.contact.frames {
+            if let Err(e) = &f.outcome {
+                errln!("warning: {name}: {}: {e}", path.display());
+            }
+        }
+    });
     Ok(run)
 }
 
@@ -817,7 +836,7 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         output::print_json(&summary)?;
         return partial(&forces);
     }
-    println!(
+    outln!(
         "{} frames, stance {:.3}-{:.3} s on plate {} ({} frames)",
         summary.frames,
         summary.stance_start_s,
@@ -825,25 +844,31 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         summary.stance_plate,
         summary.stance_frames
     );
-    println!(
+    outln!(
         "stance maxima: KAM {:.1} N·m, KFM {:.1} N·m, axial force {:.0} N",
-        summary.kam_nm_max, summary.kfm_nm_max, summary.axial_force_n_max
+        summary.kam_nm_max,
+        summary.kfm_nm_max,
+        summary.axial_force_n_max
     );
     if let Some(o) = &summary.orthosis {
-        println!(
+        outln!(
             "orthosis {}: abduction moment up to {:.1} N·m over stance",
-            o.file, o.abduction_nm_max
+            o.file,
+            o.abduction_nm_max
         );
     }
     let c = &summary.contact;
-    println!(
+    outln!(
         "{} knee: {}/{} stance frames solved, max equilibrium residual {:.1e} N",
-        summary.knee, c.frames_solved, c.frames, c.max_equilibrium_residual
+        summary.knee,
+        c.frames_solved,
+        c.frames,
+        c.max_equilibrium_residual
     );
     let peaks = c.peaks.map(|p| [p.medial, p.lateral, p.total]);
     for (k, name) in ["medial", "lateral", "total"].into_iter().enumerate() {
         let p = peaks.map(|p| p[k]);
-        println!(
+        outln!(
             "{name:>7}: pk1 {:.2} BW at {}%, pk2 {:.2} BW at {}%",
             p.map_or(f64::NAN, |p| p.pk1_bw),
             output::json_number(p.map(|p| p.pk1_pct)),
@@ -852,10 +877,10 @@ pub fn run(args: &ForcesArgs) -> Result<()> {
         );
     }
     for p in forces_paths.iter().chain([&csv_path, &sto_path]) {
-        println!("-> {}", p.display());
+        outln!("-> {}", p.display());
     }
     if let Some(s) = &args.stream {
-        println!("-> {}", s.display());
+        outln!("-> {}", s.display());
     }
     partial(&forces)
 }
