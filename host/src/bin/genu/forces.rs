@@ -170,9 +170,17 @@ impl ModelArgs {
 
     /// The muscle model for `trial`.
     pub fn osim(&self, trial: &TrialInput) -> Result<genu_host::io::osim::Model> {
-        let path = self.osim_path(trial);
-        genu_host::io::osim::read(&path)
-            .with_context(|| format!("cannot read the muscle model {}", path.display()))
+        read_muscles(&self.osim_path(trial))
+    }
+
+    /// The muscle model for C3D trials (`--osim`, default gait2392).
+    pub fn c3d_osim(&self) -> Result<genu_host::io::osim::Model> {
+        read_muscles(
+            &self
+                .osim
+                .clone()
+                .unwrap_or_else(|| genu_host::io::data::data_dir().join(DEFAULT_OSIM)),
+        )
     }
 
     /// Reads the trial at `path`: a C3D, or a .trc with the OpenSim arguments
@@ -187,6 +195,12 @@ impl ModelArgs {
             true,
         )
     }
+}
+
+/// Reads the muscle model at `path`.
+fn read_muscles(path: &Path) -> Result<genu_host::io::osim::Model> {
+    genu_host::io::osim::read(path)
+        .with_context(|| format!("cannot read the muscle model {}", path.display()))
 }
 
 /// The OpenSim-format inputs of a `.trc` trial (`genu forces`, `validate`, `kinematics`).

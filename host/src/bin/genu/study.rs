@@ -160,7 +160,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         )?);
     }
     // One muscle model for every trial.
-    let osim = model_args(&study, &study.trials[0]).osim()?;
+    let osim = model_args(&study, &study.trials[0]).c3d_osim()?;
 
     let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
     let n = study.trials.len();

@@ -65,25 +65,8 @@ pub enum OpensimTrialError {
     #[error(transparent)]
     Loads(#[from] ExternalLoadsError),
     /// A force acts on a body the model does not have.
-    #[error(
-        "{}: line {line}: external force '{force}' is applied to body '{body}', which {} does \
-         not have (its bodies: {bodies})",
-        loads.display(), model.display()
-    )]
-    UnknownBody {
-        /// The ExternalLoads file.
-        loads: PathBuf,
-        /// Line of the force.
-        line: usize,
-        /// The force.
-        force: String,
-        /// The body named.
-        body: String,
-        /// The model.
-        model: PathBuf,
-        /// The model's bodies, comma-separated.
-        bodies: String,
-    },
+    #[error(transparent)]
+    UnknownBody(Box<UnknownBody>),
     /// The ExternalLoads file has no enabled force.
     #[error("{}: no enabled <ExternalForce>: no ground reaction to apply", loads.display())]
     NoForce {
@@ -110,6 +93,28 @@ pub enum OpensimTrialError {
         /// Why.
         why: String,
     },
+}
+
+/// An external force applied to a body the model does not have.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{}: line {line}: external force '{force}' is applied to body '{body}', which {} does not \
+     have (its bodies: {bodies})",
+    loads.display(), model.display()
+)]
+pub struct UnknownBody {
+    /// The ExternalLoads file.
+    pub loads: PathBuf,
+    /// Line of the force.
+    pub line: usize,
+    /// The force.
+    pub force: String,
+    /// The body named.
+    pub body: String,
+    /// The model.
+    pub model: PathBuf,
+    /// The model's bodies, comma-separated.
+    pub bodies: String,
 }
 
 /// An OpenSim-format trial read into genu's [`Trial`].
@@ -268,7 +273,7 @@ pub fn from_parts(
     }
     for f in &forces {
         if model.body(&f.applied_to_body).is_err() {
-            return Err(OpensimTrialError::UnknownBody {
+            return Err(OpensimTrialError::UnknownBody(Box::new(UnknownBody {
                 loads: external.source.clone(),
                 line: f.line,
                 force: f.name.clone(),
@@ -280,7 +285,7 @@ pub fn from_parts(
                     .map(|b| b.name.as_str())
                     .collect::<Vec<_>>()
                     .join(", "),
-            });
+            })));
         }
     }
     if let Some(named) = external.datafile_path()
@@ -358,7 +363,7 @@ pub fn from_parts(
             channel_to_si: vec![1.0; 6],
             cal_matrix: None,
         });
-        let mut channels = vec![Vec::with_capacity(n_samples); 6];
+        let mut channels: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(n_samples)).collect();
         for w in &resampled {
             let (force, moment) = match w {
                 Some(w) if w.force_n.iter().chain(&w.point_m).all(|x| x.is_finite()) => {
@@ -407,6 +412,10 @@ pub fn from_parts(
 mod tests {
     use super::*;
 
+    fn close3(a: [f64; 3], b: [f64; 3]) -> bool {
+        a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12)
+    }
+
     #[test]
     fn ground_to_lab_is_the_inverse_of_ground_from_lab() {
         // genu's GROUND_FROM_LAB (msk::opensim_coordinates), written out: io is below msk.
@@ -426,7 +435,7 @@ mod tests {
             }
         }
         // Y up in the ground is Z up in the lab.
-        assert_eq!(ground_to_lab([0.0, 1.0, 0.0]), [0.0, 0.0, 1.0]);
+        assert!(close3(ground_to_lab([0.0, 1.0, 0.0]), [0.0, 0.0, 1.0]));
     }
 
     #[test]
@@ -439,14 +448,14 @@ mod tests {
         let times = [0.0, 0.1, 0.2];
         let values = [w(0.0), w(1.0), w(3.0)];
         let at = |t| interpolate(&times, &values, t, 0.0).map(|w| w.force_n.x);
-        assert_eq!(at(0.05), Some(0.5));
+        assert!((at(0.05).unwrap() - 0.5).abs() < 1e-12);
         assert!((at(0.15).unwrap() - 2.0).abs() < 1e-12);
-        assert_eq!(at(0.2), Some(3.0));
-        assert_eq!(at(0.21), None);
-        assert_eq!(at(-0.01), None);
+        assert!((at(0.2).unwrap() - 3.0).abs() < 1e-12);
+        assert!(at(0.21).is_none());
+        assert!(at(-0.01).is_none());
         // Held at the ends for up to one sample.
         let held = interpolate(&times, &values, 0.25, 0.1).map(|w| w.force_n.x);
-        assert_eq!(held, Some(3.0));
+        assert!((held.unwrap() - 3.0).abs() < 1e-12);
     }
 
     /// A table's wrench comes back from its plate: force, centre of pressure and free moment.
@@ -454,7 +463,7 @@ mod tests {
     fn a_plate_made_from_a_wrench_gives_it_back() {
         use crate::io::sto::Table;
         let rows = 3;
-        let time: Vec<f64> = (0..rows).map(|i| f64::from(i) / 100.0).collect();
+        let time: Vec<f64> = (0..rows).map(|i| i as f64 / 100.0).collect();
         // Ground (Y up): 700 N up and 50 N forward at (0.4, 0, 0.2) m, free torque 3 N·m about Y.
         let col = |v: f64| vec![v; rows];
         let labels = [
@@ -473,7 +482,7 @@ mod tests {
             col(0.0),
         ];
         let table = Table::new(
-            "grf".into(),
+            "grf",
             labels.iter().map(|s| s.to_string()).collect(),
             columns,
         )
@@ -522,9 +531,9 @@ mod tests {
         .unwrap();
         assert_eq!(t.plate_bodies, ["calcn_r"]);
         // The marker at ground Y = 1 m is at lab Z = 1 m.
-        assert_eq!(t.trial.markers.get(0, 0), Some([0.0, 0.0, 1.0]));
+        assert!(close3(t.trial.markers.get(0, 0).unwrap(), [0.0, 0.0, 1.0]));
         let plate = &t.trial.plates[0];
-        assert_eq!(plate.up(), Some([0.0, 0.0, 1.0]));
+        assert!(close3(plate.up().unwrap(), [0.0, 0.0, 1.0]));
         for s in plate.frames(&t.trial.analog, DEFAULT_COP_THRESHOLD_N) {
             let lab = |v: [f64; 3]| ground_to_lab(v);
             for (a, b) in s.force_n.iter().zip(lab([50.0, 700.0, 0.0])) {
