@@ -151,11 +151,11 @@ pub fn run(args: &OrthosisReportArgs) -> Result<()> {
         _ => None,
     };
 
-    let trial = forces::read_trial(&trial_path)?;
+    let trial = args.model.read_input(&trial_path)?;
     let mut options = args
         .model
         .options(&trial, forces::is_default_trial(args.trial.as_deref()))?;
-    let osim = args.model.osim()?;
+    let osim = args.model.osim(&trial)?;
     let mass_kg = options.body_mass_kg;
     let without = forces::run_pipeline(&trial, args.knee, &args.model, &osim, &options)
         .context("without the brace")?;

@@ -80,6 +80,8 @@ fn model_args(study: &Study, trial: &StudyTrial) -> ModelArgs {
         trajectory: trial.trajectory.clone(),
         side: trial.side,
         osim: study.osim.clone(),
+        muscles: None,
+        opensim: Default::default(),
         static_opt: study.static_opt.clone(),
         solver: study.solver,
     }
@@ -107,10 +109,11 @@ fn run_trial(
             trial.subject,
             trial.path.display()
         );
-        let mut options = bar.suspend(|| model.options(&c3d, false))?;
+        let input = forces::TrialInput::C3d(c3d);
+        let mut options = bar.suspend(|| model.options(&input, false))?;
         mass_kg = options.body_mass_kg;
         options.orthosis = trial.orthosis.clone();
-        let run = forces::run_pipeline_on(&c3d, trial.knee, &model, osim, &options, bar, label)?;
+        let run = forces::run_pipeline_on(&input, trial.knee, &model, osim, &options, bar, label)?;
         forces::no_result(&run)?;
         let points = study::location_trajectory(trial.knee, trial.trajectory.as_deref())?;
         let outcome = TrialOutcome::of(&run, mass_kg, points.as_ref())?;
@@ -158,7 +161,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         )?);
     }
     // One muscle model for every trial.
-    let osim = model_args(&study, &study.trials[0]).osim()?;
+    let osim = model_args(&study, &study.trials[0]).c3d_osim()?;
 
     let bar = output::progress_bar(0, "{msg} {bar:40} {pos}/{len} frames {eta}");
     let n = study.trials.len();
