@@ -297,6 +297,15 @@ impl Study {
                     format!("`{id}` names two trials: give each an `id`"),
                 ));
             }
+            for (key, value) in [
+                ("subject", &t.subject),
+                ("activity", &t.activity),
+                ("condition", &t.condition),
+            ] {
+                if value.trim().is_empty() {
+                    return Err(err(place(key), "is empty".into()));
+                }
+            }
             let path = existing(place("path"), &t.path)?;
             let subject = file.subjects.get(&t.subject);
             let mass_kg = t.mass_kg.or_else(|| subject.and_then(|s| s.mass_kg));
@@ -607,7 +616,7 @@ impl TrialResult {
                 mass_kg,
                 status: TrialStatus::Partial,
                 message: format!(
-                    "{} of {} stance frames failed (bridged in the peaks)",
+                    "{} of {} stance frames failed: bridged in the peaks",
                     o.frames - o.frames_solved,
                     o.frames
                 ),
@@ -986,6 +995,8 @@ mod tests {
         assert_eq!(e.place, "trial 1 (a): trajectory", "{e}");
         let e = study(&trial.replace("subject = \"S\"\n", "")).unwrap_err();
         assert!(e.reason.contains("subject"), "{e}");
+        let e = study(&trial.replace("\"gait\"", "\"\"")).unwrap_err();
+        assert_eq!(e.place, "trial 1 (a): activity", "{e}");
         let e = study("knee = \"lcp\"\n").unwrap_err();
         assert!(e.reason.contains("no [[trial]]"), "{e}");
         let brace = dir.path().join("brace.toml");
