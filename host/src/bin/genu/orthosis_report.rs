@@ -235,12 +235,12 @@ pub fn run(args: &OrthosisReportArgs) -> Result<()> {
     } else {
         for (k, name) in COMPARTMENTS.iter().enumerate() {
             let c = &change[k];
-            println!(
+            outln!(
                 "{name:>7}: pk1 {:+.1} N ({:+.3} BW), pk2 {:+.1} N ({:+.3} BW) with the brace",
                 c.pk1_n, c.pk1_bw, c.pk2_n, c.pk2_bw
             );
         }
-        println!("-> {}", md_path.display());
+        outln!("-> {}", md_path.display());
     }
     forces::partial(&without).context("without the brace")?;
     forces::partial(&with).context("with the brace")

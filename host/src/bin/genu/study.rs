@@ -170,7 +170,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         }
         if result.status != TrialStatus::Ok {
             bar.suspend(|| {
-                eprintln!(
+                errln!(
                     "warning: {}: {}: {}: {}",
                     study.source.display(),
                     trial.place(),
@@ -241,17 +241,17 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             if !r.message.is_empty() {
                 let _ = write!(line, " ({})", r.message);
             }
-            println!("{line}");
+            outln!("{line}");
         }
         let fitted = regressions.iter().filter(|r| r.fit.is_some()).count();
-        println!(
+        outln!(
             "regression: {fitted} of {} models fitted (study.md says why the others were skipped)",
             regressions.len()
         );
         for p in [&csv_path, &regression_path, &md_path] {
-            println!("-> {}", p.display());
+            outln!("-> {}", p.display());
         }
-        println!("-> {}", dir.join("forces").display());
+        outln!("-> {}", dir.join("forces").display());
     }
     exit_status(&results)
 }
