@@ -229,13 +229,25 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
         other_y: &[T; M],
         p: &DiagonalProblem<T, N, M>,
     ) -> bool {
-        let (g, mag) = self.dual(p, y);
-        let (g_other, mag_other) = other.dual(p, other_y);
-        let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
-        let noise = eight * T::EPSILON * (mag + mag_other);
+        let (g, g_other, noise) = self.duals_and_rounding(y, other, other_y, p);
         let half = T::ONE / (T::ONE + T::ONE);
         g - g_other > noise
             || (g >= g_other - noise && self.largest_residual() <= half * other.largest_residual())
+    }
+
+    /// The dual here (at `y`), `other`'s (at `other_y`), and the rounding of the two (8 ε of
+    /// their terms): what [`Self::improves_on`] and [`Self::no_worse_than`] compare.
+    fn duals_and_rounding(
+        &mut self,
+        y: &[T; M],
+        other: &mut Self,
+        other_y: &[T; M],
+        p: &DiagonalProblem<T, N, M>,
+    ) -> (T, T, T) {
+        let (g, mag) = self.dual(p, y);
+        let (g_other, mag_other) = other.dual(p, other_y);
+        let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
+        (g, g_other, eight * T::EPSILON * (mag + mag_other))
     }
 
     /// `‖A x − b‖∞`.
@@ -253,10 +265,8 @@ impl<T: Real, const N: usize, const M: usize> Point<T, N, M> {
         other_y: &[T; M],
         p: &DiagonalProblem<T, N, M>,
     ) -> bool {
-        let (g, mag) = self.dual(p, y);
-        let (g_other, mag_other) = other.dual(p, other_y);
-        let eight = T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE + T::ONE;
-        g >= g_other - eight * T::EPSILON * (mag + mag_other)
+        let (g, g_other, noise) = self.duals_and_rounding(y, other, other_y, p);
+        g >= g_other - noise
     }
 }
 
